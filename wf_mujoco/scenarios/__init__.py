@@ -1,0 +1,57 @@
+"""Scenarios: a system, a workspace with obstacles, a start and a goal region, from TOML.
+
+>>> from wf_mujoco import scenarios
+>>> scenarios.names()[:2]
+['bug-trap', 'canyon-landing']
+>>> sc = scenarios.load("parallel-parking")
+>>> bool(sc.is_free(sc.start))
+True
+
+The built-in library is package data (``wf_mujoco/scenarios/library/*.toml``); the file
+format is documented in :mod:`wf_mujoco.scenarios.loader`.
+"""
+
+from __future__ import annotations
+
+from importlib.resources import files
+from pathlib import Path
+
+from wf_mujoco.errors import ConfigError, UnknownNameError
+from wf_mujoco.scenarios.base import Scenario, TrueWorldSettings
+from wf_mujoco.scenarios.loader import load_file, load_text
+
+__all__ = ["Scenario", "TrueWorldSettings", "load", "load_file", "load_text", "names"]
+
+
+def _library():
+    return files("wf_mujoco.scenarios").joinpath("library")
+
+
+def names(tag: str | None = None) -> list[str]:
+    """Names of the built-in scenarios (optionally only those with ``tag``), sorted."""
+    found = sorted(p.name[:-5] for p in _library().iterdir() if p.name.endswith(".toml"))
+    if tag is None:
+        return found
+    return [n for n in found if tag in load(n).tags]
+
+
+def load(name_or_path: str | Path) -> Scenario:
+    """Load a built-in scenario by name, or a scenario file by path.
+
+    A string ending in ``.toml`` or containing a path separator is a path; anything else
+    is looked up in the built-in library.
+    """
+    text = str(name_or_path)
+    if isinstance(name_or_path, Path) or text.endswith(".toml") or "/" in text:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ConfigError(
+                "no such scenario file; check the path, or give a built-in name "
+                f"({', '.join(names())})",
+                source=str(path),
+            )
+        return load_file(path)
+    entry = _library().joinpath(f"{text}.toml")
+    if not entry.is_file():
+        raise UnknownNameError("scenario", text, names())
+    return load_text(entry.read_text(encoding="utf-8"), origin=f"{text}.toml", default_name=text)
