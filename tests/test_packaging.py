@@ -23,7 +23,9 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_assets_are_package_data():
     assert "puck" in resources.asset_names()
     assert files("wf_mujoco").joinpath("assets", "puck.xml").is_file()
-    assert any(p.name.endswith(".toml") for p in files("wf_mujoco.scenarios").joinpath("library").iterdir())
+    assert any(
+        p.name.endswith(".toml") for p in files("wf_mujoco.scenarios").joinpath("library").iterdir()
+    )
 
 
 @pytest.mark.parametrize("name", resources.asset_names())

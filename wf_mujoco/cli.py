@@ -1,9 +1,9 @@
 """The ``wf-mujoco`` command.
 
-    wf-mujoco demo [--out DIR] [--rollouts N] [--seed S] [--scenario NAME ...]
-    wf-mujoco scenarios list [--tag TAG]
-    wf-mujoco scenarios show NAME_OR_PATH [--out FILE.png]
-    wf-mujoco systems list
+wf-mujoco demo [--out DIR] [--rollouts N] [--seed S] [--scenario NAME ...]
+wf-mujoco scenarios list [--tag TAG]
+wf-mujoco scenarios show NAME_OR_PATH [--out FILE.png]
+wf-mujoco systems list
 """
 
 from __future__ import annotations
@@ -68,8 +68,10 @@ def _scenarios_list(args: argparse.Namespace) -> None:
 
     for name in scenarios.names(args.tag):
         sc = scenarios.load(name)
-        print(f"{name:<18} {sc.system.name:<18} {len(sc.workspace.obstacles):>2} obstacles  "
-              f"[{', '.join(sc.tags)}]")
+        print(
+            f"{name:<18} {sc.system.name:<18} {len(sc.workspace.obstacles):>2} obstacles  "
+            f"[{', '.join(sc.tags)}]"
+        )
 
 
 def _scenarios_show(args: argparse.Namespace) -> None:
@@ -89,8 +91,10 @@ def _scenarios_show(args: argparse.Namespace) -> None:
         print(f"  start:     {sc.start}")
         print(f"  goal:      {sc.goal.center} ± {sc.goal.tolerance}")
         tw = sc.true_world
-        print(f"  true world: physics dt {tw.physics_dt} s, control period "
-              f"{tw.control_period} s ({tw.substeps} steps), horizon {tw.horizon} s")
+        print(
+            f"  true world: physics dt {tw.physics_dt} s, control period "
+            f"{tw.control_period} s ({tw.substeps} steps), horizon {tw.horizon} s"
+        )
     if args.out:
         print(f"figure: {save_figure(scenario_figure(sc), args.out)}")
 

@@ -171,4 +171,6 @@ def format_table(rows: list[dict]) -> str:
         [f"{r[h]:.1f}" if isinstance(r[h], float) else str(r[h]) for h in header] for r in rows
     ]
     widths = [max(len(row[i]) for row in cells) for i in range(len(header))]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in cells)
+    return "\n".join(
+        "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) for row in cells
+    )

@@ -20,7 +20,7 @@ def test_scenario_figure(name, tmp_path):
     # bounds + obstacles + goal region + goal footprint + start footprint + trajectory ones
     assert len(ax.patches) >= 1 + len(sc.workspace.obstacles) + 3
     xmin, ymin, xmax, ymax = sc.workspace.bounds
-    lo, hi = ax.get_xlim()
-    assert lo <= xmin and hi >= xmax
+    assert ax.get_xlim()[0] <= xmin and ax.get_xlim()[1] >= xmax
+    assert ax.get_ylim()[0] <= ymin and ax.get_ylim()[1] >= ymax
     out = save_figure(fig, tmp_path / "sub" / f"{name}.png")
     assert out.stat().st_size > 5_000

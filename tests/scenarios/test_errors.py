@@ -39,7 +39,7 @@ size = [1.0, 1.0]
 state = [1.0, 1.0, 0.0]
 
 [goal]
-center = [9.0, 9.0, 0.0]
+center = [8.0, 8.5, 0.0]
 tolerance = [0.5, 0.5, inf]
 
 [true_world]
@@ -90,7 +90,9 @@ def test_unknown_key_in_array_of_tables(tmp_path):
 
 
 def test_wrong_type(tmp_path):
-    expect_error(tmp_path, GOOD.replace("length = 1.2", 'length = "long"'), "robot.length", "number")
+    expect_error(
+        tmp_path, GOOD.replace("length = 1.2", 'length = "long"'), "robot.length", "number"
+    )
 
 
 def test_wrong_state_length(tmp_path):
@@ -114,7 +116,7 @@ def test_start_outside_workspace(tmp_path):
 
 
 def test_goal_outside_workspace(tmp_path):
-    text = GOOD.replace("center = [9.0, 9.0, 0.0]", "center = [19.0, 9.0, 0.0]")
+    text = GOOD.replace("center = [8.0, 8.5, 0.0]", "center = [19.0, 8.5, 0.0]")
     expect_error(tmp_path, text, "goal.center", "outside the workspace", "move it inside")
 
 

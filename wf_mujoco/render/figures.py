@@ -30,9 +30,7 @@ def _patch(geom, **style) -> PathPatch:
         for ring in (poly.exterior, *poly.interiors):
             xy = np.asarray(ring.coords)
             vertices.append(xy)
-            codes.append(
-                [MplPath.MOVETO] + [MplPath.LINETO] * (len(xy) - 2) + [MplPath.CLOSEPOLY]
-            )
+            codes.append([MplPath.MOVETO] + [MplPath.LINETO] * (len(xy) - 2) + [MplPath.CLOSEPOLY])
     return PathPatch(MplPath(np.concatenate(vertices), np.concatenate(codes)), **style)
 
 
@@ -152,4 +150,3 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
     return path
-

@@ -168,7 +168,9 @@ def _system(table: dict[str, Any], src: TomlSource) -> systems.System:
 def _workspace(doc: dict[str, Any], src: TomlSource) -> Workspace:
     table = as_table(require(doc, "workspace", src, None), src, "workspace")
     check_keys(table, ["bounds"], src, "workspace")
-    bounds = as_vector(require(table, "bounds", src, "workspace"), src, "workspace.bounds", length=4)
+    bounds = as_vector(
+        require(table, "bounds", src, "workspace"), src, "workspace.bounds", length=4
+    )
     if not (bounds[0] < bounds[2] and bounds[1] < bounds[3]):
         raise src.error(
             "workspace.bounds", f"bounds {bounds.tolist()} must be [xmin, ymin, xmax, ymax]"
@@ -277,7 +279,12 @@ def _goal(
             f"{list(workspace.bounds)}; move it inside",
         )
     return _build(
-        src, "goal", GoalRegion, center=center, tolerance=tolerance, angle_indices=system.angle_indices
+        src,
+        "goal",
+        GoalRegion,
+        center=center,
+        tolerance=tolerance,
+        angle_indices=system.angle_indices,
     )
 
 

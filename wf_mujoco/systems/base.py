@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from wf_mujoco.angles import wrap_angle
 from wf_mujoco.errors import ConfigError, InvalidStateError
 
 Size = int | Sequence[int]
@@ -40,18 +41,6 @@ class Ops:
 
 NUMPY_OPS = Ops("numpy", np.sin, np.cos, np.tan, np.sqrt, np.exp, np.arctan2)
 CASADI_OPS = Ops("casadi", ca.sin, ca.cos, ca.tan, ca.sqrt, ca.exp, ca.atan2)
-
-
-def wrap_angle(a: ArrayLike) -> np.ndarray | float:
-    """Wrap angles (rad) to (−π, π]; π and −π both map to π. Shape is kept."""
-    a = np.asarray(a, dtype=float)
-    with np.errstate(invalid="ignore"):
-        wrapped = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-    # np.mod may round a tiny negative argument up to exactly 2π, which would give −π.
-    wrapped = np.where(wrapped <= -np.pi, np.pi, wrapped)
-    # Angles already in range are returned untouched, which makes the wrap idempotent.
-    out = np.where((a > -np.pi) & (a <= np.pi), a, wrapped)
-    return float(out) if out.ndim == 0 else out
 
 
 def check_dt(dt: Any) -> float:
