@@ -52,4 +52,4 @@ def test_random_rollout_reproduces_and_stops_at_collision():
     # Every state but a collision's last one is free; the rollout stops at the first hit.
     assert sc.is_free(a.states[:-1]).all()
     if a.collided:
-        assert not a.reached_goal
+        assert not sc.is_free(a.states[-1]) and not a.reached_goal

@@ -28,10 +28,10 @@ class RandomRollout:
     """One random-action rollout of a scenario's model.
 
     Attributes:
-        states: (T, n) states, one per control period, ending at the first collision.
+        states: (T, n) states, one per control period; after a collision the last one is
+            the first colliding state found along the final segment.
         actions: (T - 1, m) actions applied.
-        collided: whether it stopped in collision (the last state is the first one found
-            in collision along the segment, at the checker's resolution).
+        collided: whether it stopped in collision (found at the checker's resolution).
         reached_goal: whether it stopped in the goal region.
         checks: collision checks done.
     """
@@ -80,7 +80,7 @@ def random_rollout(
         actions.append(u)
         left -= 1
         if not segment.free:
-            states.append(x_next)
+            states.append(segment.state)
             collided = True
             break
         states.append(x_next)
