@@ -81,3 +81,19 @@ def test_load_by_path(tmp_path):
     a, b = scenarios.load(path), scenarios.load("open-field")
     np.testing.assert_array_equal(a.start, b.start)
     assert a.source == str(path)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_seeded_rollouts_reproduce_and_respect_obstacles(name):
+    """Same seed, same rollout; a rollout never passes through an obstacle unnoticed."""
+    from wf_mujoco.demo import random_rollout
+
+    sc = scenarios.load(name)
+    a = random_rollout(sc, np.random.default_rng(11), horizon=5.0)
+    b = random_rollout(sc, np.random.default_rng(11), horizon=5.0)
+    c = random_rollout(sc, np.random.default_rng(12), horizon=5.0)
+    np.testing.assert_array_equal(a.states, b.states)
+    assert a.states.shape[1] == sc.system.state_dim and np.isfinite(a.states).all()
+    assert not np.array_equal(a.actions, c.actions) or len(a.actions) < 3
+    assert sc.is_free(a.states[:-1]).all()
+    assert a.collided == (not sc.is_free(a.states[-1]))
