@@ -1,0 +1,146 @@
+"""Plans by name, so that the CLI and suites can ask for ``--plan NAME``.
+
+``make_plan(name, scenario, **params)`` builds a plan for a scenario. Names:
+
+- ``tracker``: the system's state-feedback tracker of the scenario's grid reference path
+  (pure pursuit for the cars and the differential drive, PD for the double integrator
+  and the lander);
+- ``pure-pursuit`` and ``pd``: those trackers by name;
+- ``open-loop``: the tracker's actions recorded on the simplified model, replayed
+  blindly (the plan a model-based planner hands over without feedback).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from wf_mujoco.errors import ConfigError, UnknownNameError
+from wf_mujoco.feedback.base import Plan
+from wf_mujoco.feedback.open_loop import OpenLoop, rest_action
+from wf_mujoco.feedback.trackers import PDTracker, PurePursuit
+
+PURSUIT_SYSTEMS = ("simple-car", "dubins", "reeds-shepp", "car-trailers", "diff-drive")
+PD_SYSTEMS = ("double-integrator", "lander")
+
+
+def _reference(scenario, approach: float = 0.0) -> np.ndarray:
+    """The grid path to the goal, kept away from walls where it can be.
+
+    With ``approach`` > 0 and a heading-constrained goal, the path ends with a straight
+    run of that length along the goal heading, so a tracker arrives facing the right way.
+    """
+    from wf_mujoco.errors import InfeasibleProblemError
+    from wf_mujoco.planning import grid_path
+    from wf_mujoco.planning.grid import half_width
+
+    system, goal = scenario.system, scenario.goal
+    ix, iy = system.config_indices[:2]
+    end = goal.center[[ix, iy]]
+    h = system.heading_index
+    pre = None
+    if approach > 0 and h is not None and np.isfinite(goal.tolerance[h]):
+        heading = np.array([np.cos(goal.center[h]), np.sin(goal.center[h])])
+        pre = end - approach * heading
+    for margin in (2.0, 1.5, 1.25, 1.05):  # a wide berth first, then as tight as it fits
+        radius = margin * half_width(scenario)
+        checker = _disc_checker(scenario, radius)
+        approaches = [pre] if pre is not None and checker.is_free(pre) else []
+        for target in [*approaches, None]:
+            try:
+                path = grid_path(scenario, clearance_radius=radius, goal=target).points
+            except InfeasibleProblemError:
+                continue
+            if target is None:
+                return path
+            if checker.check_trajectory(np.stack([target, end]), 0.05).free:
+                return np.vstack([path, end])
+    return grid_path(scenario).points
+
+
+def _disc_checker(scenario, radius: float):
+    from wf_mujoco.geometry import CollisionChecker, DiscFootprint
+
+    return CollisionChecker(scenario.workspace, DiscFootprint(radius), (0, 1))
+
+
+def _turning_radius(system) -> float:
+    return float(system.wheelbase / np.tan(system.phi_max))
+
+
+def _pure_pursuit(scenario, **params: Any) -> Plan:
+    if scenario.system.name not in PURSUIT_SYSTEMS:
+        raise ConfigError(
+            f"pure-pursuit steers wheeled robots ({', '.join(PURSUIT_SYSTEMS)}), not "
+            f"{scenario.system.name!r}; use plan 'pd' or 'tracker'"
+        )
+    defaults = _pursuit_defaults(scenario)
+    path = _reference(scenario, approach=2.0 * defaults["lookahead"])
+    return PurePursuit(scenario.system, path, **(defaults | params))
+
+
+def _pursuit_defaults(scenario) -> dict[str, float]:
+    system = scenario.system
+    tol = scenario.goal.tolerance[list(system.config_indices[:2])]
+    if system.name == "diff-drive":
+        speed = 0.6 * system.wheel_speed_max * system.wheel_radius
+        scale = 2.0 * system.axle_length
+    else:
+        speed = 0.8 * system.speed_max
+        scale = 1.0 * _turning_radius(system)
+    return {"lookahead": float(scale), "speed": float(speed), "goal_tolerance": float(min(tol))}
+
+
+def _pd(scenario, **params: Any) -> Plan:
+    if scenario.system.name not in PD_SYSTEMS:
+        raise ConfigError(
+            f"pd drives point masses ({', '.join(PD_SYSTEMS)}), not {scenario.system.name!r}; "
+            "use plan 'pure-pursuit' or 'tracker'"
+        )
+    return PDTracker(scenario.system, _reference(scenario), **params)
+
+
+def _tracker(scenario, **params: Any) -> Plan:
+    if scenario.system.name in PD_SYSTEMS:
+        return _pd(scenario, **params)
+    return _pure_pursuit(scenario, **params)
+
+
+def _open_loop(scenario, **params: Any) -> Plan:
+    from wf_mujoco.sensing.base import PerfectState
+    from wf_mujoco.sim.executor import execute
+    from wf_mujoco.sim.model_world import ModelWorld
+
+    world = ModelWorld(scenario)
+    rollout = execute(world, _tracker(scenario, **params), PerfectState())
+    return OpenLoop(
+        rollout.actions,
+        world.control_period,
+        final_action=rest_action(scenario.system),
+        reference=rollout.states,
+    )
+
+
+PLANS: dict[str, Callable[..., Plan]] = {
+    "tracker": _tracker,
+    "pure-pursuit": _pure_pursuit,
+    "pd": _pd,
+    "open-loop": _open_loop,
+}
+
+
+def plan_names() -> list[str]:
+    """Names accepted by :func:`make_plan`."""
+    return sorted(PLANS)
+
+
+def make_plan(name: str, scenario, **params: Any) -> Plan:
+    """Build the plan called ``name`` for ``scenario`` (``params`` go to its constructor)."""
+    if name not in PLANS:
+        raise UnknownNameError("plan", name, plan_names())
+    try:
+        return PLANS[name](scenario, **params)
+    except TypeError as exc:
+        raise ConfigError(f"plan {name!r}: bad parameters ({exc})") from None
