@@ -1,0 +1,91 @@
+"""The closed-loop executor: every ending is an event with a reason, records round-trip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wf_mujoco import scenarios
+from wf_mujoco.feedback import OpenLoop, Plan, make_plan, rest_action
+from wf_mujoco.sensing.base import PerfectState
+from wf_mujoco.sim.executor import Rollout, execute
+from wf_mujoco.sim.model_world import ModelWorld
+
+
+class Constant(Plan):
+    def __init__(self, u):
+        self.u = np.asarray(u, dtype=float)
+
+    def action(self, eta, t):
+        return np.tile(self.u, (len(eta), 1))
+
+
+def test_goal_event_and_metrics_on_a_straight_run():
+    sc = scenarios.load("open-field")
+    world = ModelWorld(sc)
+    r = execute(world, Constant([1.0, 0.0]), PerfectState(), horizon=3.0)
+    assert r.status == "timeout" and "3 s" in r.reason
+    m = r.metrics(sc)
+    # 3 s at 1 m/s straight ahead: path length 3 m, effort ∫ u_s² dt = 3.
+    assert m["path_length"] == pytest.approx(3.0)
+    assert m["control_effort"] == pytest.approx(3.0)
+    assert m["steps"] == 60 and not m["success"]
+    np.testing.assert_allclose(r.states[-1], [6.0, 3.0, 0.0], atol=1e-12)
+
+
+def test_collision_event():
+    sc = scenarios.load("open-field")
+    r = execute(ModelWorld(sc), Constant([-1.0, 0.0]), PerfectState())
+    assert r.status == "collision" and r.collided
+    assert not sc.is_free(r.states[-1])
+    assert r.events[-1]["kind"] == "collision"
+
+
+def test_tracker_reaches_the_goal_on_the_model():
+    sc = scenarios.load("bug-trap")
+    r = execute(ModelWorld(sc), make_plan("tracker", sc), PerfectState())
+    assert r.success, r.reason
+    assert sc.in_goal(r.states[-1])
+
+
+def test_open_loop_replays_the_tracker_exactly_on_the_model():
+    """The same actions on the same deterministic model give the same states."""
+    sc = scenarios.load("open-field")
+    plan = make_plan("open-loop", sc)
+    r = execute(ModelWorld(sc), plan, PerfectState())
+    assert r.success
+    np.testing.assert_array_equal(r.states, plan.reference)
+
+
+class Exploding(Plan):
+    def action(self, eta, t):
+        return np.full((len(eta), 2), np.nan) if t > 0.2 else np.ones((len(eta), 2)) * 0.1
+
+
+class BrokenWorld(ModelWorld):
+    def apply(self, u):
+        raise RuntimeError("solver blew up")
+
+
+def test_non_finite_action_is_a_diverged_rollout():
+    sc = scenarios.load("open-field")
+    r = execute(ModelWorld(sc), Exploding(), PerfectState())
+    assert r.status == "diverged" and "non-finite action" in r.reason
+
+
+def test_failing_world_is_a_diverged_rollout_not_an_exception():
+    sc = scenarios.load("open-field")
+    r = execute(BrokenWorld(sc), Constant([1.0, 0.0]), PerfectState())
+    assert r.status == "diverged" and "solver blew up" in r.reason
+
+
+def test_rollout_saves_and_loads(tmp_path):
+    sc = scenarios.load("bug-trap")
+    plan = OpenLoop(np.ones((5, 2)) * 0.5, 0.05, final_action=rest_action(sc.system))
+    r = execute(ModelWorld(sc), plan, PerfectState(), horizon=0.5, info={"seed": 3})
+    back = Rollout.load(r.save(tmp_path / "r.npz"))
+    for key in ("times", "states", "estimates", "observations", "actions"):
+        np.testing.assert_array_equal(getattr(back, key), getattr(r, key))
+    assert (back.status, back.reason, back.info) == (r.status, r.reason, {"seed": 3})
+    # The double integrator under u = 0.5 for 0.25 s then rest: v = 0.125 m/s after.
+    np.testing.assert_allclose(back.states[-1, 2:], [0.125, 0.125], atol=1e-12)
