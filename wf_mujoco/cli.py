@@ -48,7 +48,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _demo(args: argparse.Namespace) -> None:
-    from wf_mujoco.demo import format_table, run_demo
+    from wf_mujoco.demo import format_demo_table, run_demo
 
     if args.rollouts < 1:
         raise WfError("--rollouts must be at least 1")
@@ -59,7 +59,7 @@ def _demo(args: argparse.Namespace) -> None:
         names=args.scenario,
         progress=not args.no_progress,
     )
-    print(format_table(table))
+    print(format_demo_table(table))
     print(f"figure: {path}")
 
 

@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 from wf_mujoco import scenarios
 from wf_mujoco.render import draw_scenario, draw_trajectory, save_figure
 from wf_mujoco.scenarios import Scenario
+from wf_mujoco.textable import format_table
 
 
 @dataclass(frozen=True)
@@ -163,14 +164,8 @@ def run_demo(
     return path, table
 
 
-def format_table(rows: list[dict]) -> str:
+def format_demo_table(rows: list[dict]) -> str:
     """The demo's statistics as an aligned text table."""
     header = ["scenario", "system", "rollouts", "collided", "reached_goal", "mean_time_s"]
     header += ["steps_per_s", "checks"]
-    cells = [header] + [
-        [f"{r[h]:.1f}" if isinstance(r[h], float) else str(r[h]) for h in header] for r in rows
-    ]
-    widths = [max(len(row[i]) for row in cells) for i in range(len(header))]
-    return "\n".join(
-        "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) for row in cells
-    )
+    return format_table(header, [[r[h] for h in header] for r in rows])
