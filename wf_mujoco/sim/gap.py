@@ -114,7 +114,8 @@ def measure_gap(
         setting: the label of this row.
 
     Returns:
-        rows for horizon 1 and horizon H.
+        rows for horizon 1 and horizon H; a sample that hits an obstacle before a
+        horizon is left out of that horizon's row (``samples`` counts those kept).
     """
     system = scenario.system
     x0s = sample_free_states(scenario, samples, rng)
@@ -130,6 +131,8 @@ def measure_gap(
         x_model = x0.copy()
         for k in range(1, horizon + 1):
             world.apply(u)
+            if world.collided():  # f knows no obstacles: a contact ends the comparison
+                break
             x_model = system.step(x_model, u, dt)
             if k in errors:
                 errors[k].append(_error(system, world.state(), x_model))

@@ -26,9 +26,10 @@ class ModelWorld:
         self.observation_names = tuple(scenario.system.state_names)
         self.reset()
 
-    def reset(self) -> None:
+    def reset(self, x0: np.ndarray | None = None) -> None:
+        """Start again at ``x0`` ``(n,)`` (the scenario's start by default), at time 0."""
         self.time = 0.0
-        self._x = np.array(self.scenario.start, dtype=float)
+        self._x = np.array(self.scenario.start if x0 is None else x0, dtype=float)
         self._hit = False
 
     def observe(self) -> np.ndarray:
