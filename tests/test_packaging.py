@@ -46,7 +46,7 @@ def test_puck_is_a_double_integrator():
     """Under a constant force the puck's velocity grows as F t / m (q'' = u)."""
     model = mujoco.MjModel.from_xml_string(resources.asset_xml("puck"))
     data = mujoco.MjData(model)
-    mass = model.body_subtreemass[model.body("puck").id]
+    mass = model.body_subtreemass[model.body("base").id]
     force = np.array([0.5, -0.25])
     data.ctrl[:] = force
     steps = 500

@@ -13,6 +13,10 @@ and adapters can find their parts by name:
 - Every robot geom that can touch an obstacle is in geom group 0..2; the scene builder
   puts obstacle and wall geoms in group :data:`OBSTACLE_GROUP` and the goal marker in
   :data:`VISUAL_GROUP` (contype = conaffinity = 0).
+- Contact bits: obstacles keep MuJoCo's default contype = conaffinity = 1; the floor
+  carries that bit and the ground bit 4; wheels and casters carry only the ground bit, so
+  they touch nothing but the floor, and a robot meets obstacles with its chassis (sized
+  to the planning footprint) — see :mod:`wf_mujoco.sim.robots`.
 
 An :class:`Adapter` maps between a system's state x / action u and MuJoCo's
 ``qpos``/``qvel``/``ctrl``. Its methods take arrays with a leading batch axis, so the same
@@ -66,6 +70,7 @@ class Adapter(ABC):
 
         The robot is placed at the pose of x, resting on the floor, with the velocities
         x implies (zero wheel slip); components x does not determine are set to rest.
+        Actuator states (``act``, e.g. the lander's thrust lag) are not touched.
         """
 
     @abstractmethod
