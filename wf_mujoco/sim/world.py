@@ -178,6 +178,7 @@ class TrueWorld:
         sample: the mismatch values of this world (every one recorded with a rollout).
         control_period: seconds per control; a whole number of physics steps.
         observation_names: the names of y's components.
+        nominal_noise: the sensor noise a filter designer assumes (before mismatch).
     """
 
     def __init__(
@@ -207,7 +208,8 @@ class TrueWorld:
         self.adapter = self.world.adapter
         self.observation_names = self.world.layout.names
         self.control_period = scenario.true_world.control_period
-        self.noise = sensor_noise(self.sample, base_noise(self.world.layout, noise))
+        self.nominal_noise = base_noise(self.world.layout, noise)
+        self.noise = sensor_noise(self.sample, self.nominal_noise)
         self.latency = latency_periods(self.sample)
         self._rest_ctrl = self.adapter.ctrl(_rest(scenario.system)[None])[0]
         self.reset()

@@ -1,0 +1,83 @@
+"""The MuJoCo true world in the closed loop: events, seeds, latency, divergence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wf_mujoco import scenarios
+from wf_mujoco.feedback import Plan, make_plan
+from wf_mujoco.sensing import PerfectState, make_filter
+from wf_mujoco.sim.executor import execute
+from wf_mujoco.sim.mismatch import MismatchSpec
+from wf_mujoco.sim.world import TrueWorld
+
+
+class Constant(Plan):
+    def __init__(self, u):
+        self.u = np.asarray(u, dtype=float)
+
+    def action(self, eta, t):
+        return np.tile(self.u, (len(eta), 1))
+
+
+@pytest.mark.parametrize("name", ["bug-trap", "canyon-landing"])
+def test_tracker_with_kalman_filter_reaches_the_goal_in_mujoco(name):
+    sc = scenarios.load(name)
+    world = TrueWorld(sc, seed=0)
+    r = execute(world, make_plan("tracker", sc), make_filter("kalman", world))
+    assert r.success, r.reason
+    m = r.metrics(sc)
+    assert m["estimation_error"] < 0.05  # GPS σ = 2 cm, filtered
+    assert sc.in_goal(r.states[-1])
+
+
+def test_reversing_into_the_wall_is_a_collision_from_mujoco_contacts():
+    sc = scenarios.load("open-field")  # start (3, 3) facing +x: the x = 0 wall is behind
+    r = execute(TrueWorld(sc), Constant([-1.0, 0.0]), PerfectState())
+    assert r.status == "collision", r.reason
+    # The chassis reaches back 0.2 m behind the axle: it touches near x = 0.2.
+    assert 0.1 < r.states[-1, 0] < 0.4
+
+
+def test_same_seed_same_rollout_and_samples_are_recorded():
+    sc = scenarios.load("open-field")
+    spec = MismatchSpec.parse(["mass_scale=uniform:0.3", "initial_state_error=0.2"])
+    plan = make_plan("tracker", sc)
+    a = execute(TrueWorld(sc, mismatch=spec, seed=5), plan, PerfectState(), horizon=3)
+    b = execute(TrueWorld(sc, mismatch=spec, seed=5), plan, PerfectState(), horizon=3)
+    c = TrueWorld(sc, mismatch=spec, seed=6)
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.observations, b.observations)
+    w = TrueWorld(sc, mismatch=spec, seed=5)
+    assert w.sample == TrueWorld(sc, mismatch=spec, seed=5).sample != c.sample
+    assert 0.7 <= w.sample.get("mass_scale") <= 1.3
+    assert not np.allclose(a.states[0], sc.start)  # the initial-state error acted
+
+
+def test_control_latency_delays_the_action_by_whole_periods():
+    sc = scenarios.load("bug-trap")
+    push = Constant([1.0, 0.0])
+    late = TrueWorld(sc, mismatch=MismatchSpec.parse(["control_latency=2"]))
+    now = TrueWorld(sc)
+    r_late = execute(late, push, PerfectState(), horizon=0.5)
+    r_now = execute(now, push, PerfectState(), horizon=0.5)
+    assert np.allclose(r_late.states[:3, 2], 0.0)  # at rest for two periods
+    np.testing.assert_array_equal(r_late.states[2:], r_now.states[:-2])
+
+
+def test_a_blown_up_simulation_is_a_diverged_rollout():
+    sc = scenarios.load("canyon-landing")
+    world = TrueWorld(sc, mismatch=MismatchSpec.parse(["thrust_scale=1e13"]))
+    r = execute(world, Constant([0.0, 0.0, 1.0]), PerfectState())
+    assert r.status == "diverged"
+    assert "unstable" in r.reason or "non-finite" in r.reason
+
+
+def test_observations_are_named_and_noisy():
+    sc = scenarios.load("open-field")
+    world = TrueWorld(sc, seed=1)
+    y, x = world.observe(), world.state()
+    names = world.observation_names
+    assert names[:3] == ("gps_x", "gps_y", "heading")
+    assert 0 < abs(y[0] - x[0]) < 0.1 and abs(y[2] - x[2]) < 0.05

@@ -1,0 +1,266 @@
+"""Many perturbed worlds of one scenario in lockstep, on ``mujoco.batch.Batch``.
+
+:class:`BatchedWorlds` holds B worlds, each with its own seed, mismatch sample, sensor
+noise stream, latency and initial-state error, drawn exactly as :class:`TrueWorld`
+draws them from the same seed. Model-kind mismatch goes into per-simulation model fields
+(``Batch.expand``); when a world needs a rebuilt robot (wheel radius, wheelbase, ...),
+every world runs on its own compiled model (``Batch.set_models``).
+:func:`execute_batch` is the closed loop of :func:`wf_mujoco.sim.executor.execute` for
+all worlds at once: the plan and the filter are called once per period on the batch.
+World i's rollout equals ``execute(TrueWorld(scenario, seed=seeds[i], ...))`` bit for bit.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from wf_mujoco.sim.executor import Rollout
+from wf_mujoco.sim.mismatch import (
+    MismatchSample,
+    MismatchSpec,
+    apply_to_batch,
+    apply_to_model,
+    geometry_overrides,
+    initial_state_offset,
+    latency_periods,
+    sensor_noise,
+)
+from wf_mujoco.sim.sensors import SensorNoise, SensorSuite
+from wf_mujoco.sim.world import (
+    DIVERGENCE_WARNINGS,
+    _rest,
+    _sample,
+    _thruster_plane,
+    base_noise,
+    build_world_model,
+    divergence_reason,
+    initial_state_scale,
+)
+
+
+class BatchedWorlds:
+    """B true worlds of one scenario stepped together.
+
+    Args:
+        scenario: the Scenario.
+        seeds: one seed per world (as :class:`TrueWorld`'s ``seed``).
+        mismatch: a MismatchSpec each world samples from, one MismatchSample per world,
+            or None.
+        sensors, noise: as for :class:`TrueWorld`.
+        nthread: threads of the batch (0: all cores).
+    """
+
+    def __init__(
+        self,
+        scenario,
+        seeds: Sequence[int],
+        *,
+        mismatch: MismatchSpec | Sequence[MismatchSample] | None = None,
+        sensors: SensorSuite | None = None,
+        noise: SensorNoise | dict | None = None,
+        nthread: int = 0,
+    ):
+        self.scenario = scenario
+        self.nsim = len(seeds)
+        streams = [np.random.SeedSequence(s).spawn(3) for s in seeds]
+        self._init_rng = [np.random.default_rng(s[1]) for s in streams]
+        self._noise_rng = [np.random.default_rng(s[2]) for s in streams]
+        if mismatch is None or isinstance(mismatch, MismatchSpec):
+            self.samples = [_sample(mismatch, np.random.default_rng(s[0])) for s in streams]
+            names = set(mismatch or ())
+        else:
+            self.samples = list(mismatch)
+            names = set().union(*(s.values for s in self.samples))
+        lag = "actuator_lag" in names
+        geometries = [geometry_overrides(s) for s in self.samples]
+        self.world = build_world_model(scenario, sensors=sensors, lag_ready=lag)
+        plane = _thruster_plane(self.world)
+        # Placing a rebuilt robot at rest depends on its own geometry (wheel radius).
+        self._placers = [self.world.adapter] * self.nsim
+        if any(geometries):
+            models = []
+            for i, (sample, geom) in enumerate(zip(self.samples, geometries, strict=True)):
+                wm = build_world_model(scenario, sensors=sensors, geometry=geom, lag_ready=lag)
+                m = copy.copy(wm.model)
+                apply_to_model(m, sample, thruster_plane=plane)
+                models.append(m)
+                self._placers[i] = wm.adapter
+            self.batch = mujoco.batch.Batch(self.world.model, self.nsim, nthread=nthread)
+            self.batch.set_models(models)
+        else:
+            self.batch = mujoco.batch.Batch(self.world.model, self.nsim, nthread=nthread)
+            apply_to_batch(self.batch, self.samples, thruster_plane=plane)
+        self.adapter = self.world.adapter
+        self.observation_names = self.world.layout.names
+        self.control_period = scenario.true_world.control_period
+        self.nominal_noise = base_noise(self.world.layout, noise)
+        self.noise = [sensor_noise(s, self.nominal_noise) for s in self.samples]
+        self.latency = [latency_periods(s) for s in self.samples]
+        self._rest_ctrl = self.adapter.ctrl(_rest(scenario.system)[None])[0]
+        b = self.batch
+        # Bind every field before the first call, so that outputs are filled by it.
+        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self._sensordata = b.bind("sensordata")
+        self.reset()
+
+    def reset(self) -> None:
+        """Every world at the scenario's start plus its own initial-state error."""
+        system, b = self.scenario.system, self.batch
+        b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        scale = initial_state_scale(system)
+        x0 = np.array(
+            [
+                system.wrap(
+                    self.scenario.start + initial_state_offset(s, rng, system.state_dim, scale)
+                )
+                for s, rng in zip(self.samples, self._init_rng, strict=True)
+            ]
+        )
+        for i, placer in enumerate(self._placers):
+            placer.set_state(self._qpos[i : i + 1], self._qvel[i : i + 1], x0[i : i + 1])
+        self._ctrl[:] = self._rest_ctrl
+        b.forward()
+        self.time = 0.0
+        self._queues = [deque([self._rest_ctrl.copy() for _ in range(k)]) for k in self.latency]
+        self._hit = (self._sensordata[:, self.world.hit_adr] > 0).any(axis=1)
+        self._warnings = self._warning_counts()
+
+    def observe(self) -> np.ndarray:
+        """Observations ``(B, p)`` with each world's own noise stream."""
+        y = self.world.layout.read(self._sensordata)
+        return np.concatenate(
+            [
+                noise.apply(y[i : i + 1], rng)
+                for i, (noise, rng) in enumerate(zip(self.noise, self._noise_rng, strict=True))
+            ]
+        )
+
+    def state(self) -> np.ndarray:
+        """True states ``(B, n)``."""
+        return self.adapter.get_state(self._qpos, self._qvel)
+
+    def apply(self, u: np.ndarray, active: np.ndarray) -> None:
+        """Hold actions ``u`` ``(B, m)`` for one control period in the ``active`` worlds."""
+        ids = np.flatnonzero(active)
+        ctrl = self.adapter.ctrl(np.asarray(u, dtype=float))
+        for i in ids:
+            self._queues[i].append(ctrl[i])
+            self._ctrl[i] = self._queues[i].popleft()
+        hit = self.world.hit_adr
+        for _ in range(self.world.substeps):
+            self.batch.step(ids)
+            self._hit[ids] |= (self._sensordata[ids][:, hit] > 0).any(axis=1)
+        self.batch.forward(ids)
+        self._hit[ids] |= (self._sensordata[ids][:, hit] > 0).any(axis=1)
+        self.time += self.control_period
+
+    def collided(self) -> np.ndarray:
+        """``(B,)``: whether each robot has touched an obstacle or a wall."""
+        return self._hit.copy()
+
+    def diverged(self) -> list[str | None]:
+        """Per world, why its simulation diverged, or None."""
+        new = self._warning_counts() - self._warnings
+        return [divergence_reason(self._qpos[i], self._qvel[i], new[i]) for i in range(self.nsim)]
+
+    def _warning_counts(self) -> np.ndarray:
+        return np.array(self.batch.warning[:, [int(w) for w in DIVERGENCE_WARNINGS], 1])
+
+
+def execute_batch(
+    worlds: BatchedWorlds,
+    plan,
+    filt,
+    *,
+    horizon: float | None = None,
+    prior_cov: np.ndarray | None = None,
+    info: Sequence[dict[str, Any]] | None = None,
+) -> list[Rollout]:
+    """Run ``plan`` with ``filt`` in every world; one Rollout per world, as :func:`execute`.
+
+    The plan and the filter see all B worlds each period (finished worlds keep their
+    last values and are no longer stepped).
+    """
+    scenario = worlds.scenario
+    system = scenario.system
+    horizon = horizon if horizon is not None else scenario.true_world.horizon
+    steps = max(1, math.ceil(horizon / worlds.control_period - 1e-9))
+    B, n, m = worlds.nsim, system.state_dim, system.action_dim
+    p = len(worlds.observation_names)
+    times = np.full((B, steps + 1), np.nan)
+    states, estimates = np.full((B, steps + 1, n), np.nan), np.full((B, steps + 1, n), np.nan)
+    obs, actions = np.full((B, steps + 1, p), np.nan), np.full((B, steps, m), np.nan)
+    end: list[tuple[int, str, str] | None] = [None] * B
+
+    def stop(i: int, k: int, status: str, reason: str) -> None:
+        end[i] = (k, status, reason)
+
+    worlds.reset()
+    plan.reset(B)
+    times[:, 0], states[:, 0], obs[:, 0] = worlds.time, worlds.state(), worlds.observe()
+    filt.reset(np.tile(scenario.start, (B, 1)), prior_cov)
+    estimates[:, 0] = filt.update(None, obs[:, 0], states[:, 0])
+    eta = estimates[:, 0].copy()  # each world's latest information state
+    hit = worlds.collided()
+    for i in range(B):
+        if hit[i] or not scenario.is_free(states[i, 0]):
+            stop(i, 0, "collision", "the start state is in collision")
+
+    for k in range(steps):
+        active = np.array([e is None for e in end])
+        if not active.any():
+            break
+        u = np.asarray(plan.action(eta, float(worlds.time)), dtype=float)
+        bad = active & ~np.isfinite(u).all(axis=1)
+        for i in np.flatnonzero(bad):
+            stop(i, k, "diverged", f"the plan returned a non-finite action {u[i]}")
+        active &= ~bad
+        u = np.clip(np.nan_to_num(u), system.action_lower, system.action_upper)
+        worlds.apply(u, active)
+        actions[active, k] = u[active]
+        t, x, y = worlds.time, worlds.state(), worlds.observe()
+        times[active, k + 1], states[active, k + 1], obs[active, k + 1] = t, x[active], y[active]
+        why, hit = worlds.diverged(), worlds.collided()
+        for i in np.flatnonzero(active):
+            if why[i] is not None or not np.isfinite(x[i]).all():
+                stop(i, k + 1, "diverged", why[i] or "the state became non-finite")
+            elif hit[i]:
+                stop(i, k + 1, "collision", "the robot touched an obstacle or a wall")
+            elif scenario.in_goal(x[i]):
+                stop(i, k + 1, "goal", "reached the goal region")
+        active &= np.array([e is None for e in end])
+        # Finished worlds get finite stand-ins; their filter rows are no longer read.
+        est = filt.update(u, np.where(active[:, None], y, obs[:, k]), x)
+        for i in np.flatnonzero(active):
+            if not np.isfinite(est[i]).all():
+                stop(i, k + 1, "diverged", "the filter's estimate became non-finite")
+            else:
+                estimates[i, k + 1] = eta[i] = est[i]
+    for i in range(B):
+        if end[i] is None:
+            end[i] = (steps, "timeout", f"the goal was not reached within {horizon:g} s")
+    rollouts = []
+    for i, (k, status, reason) in enumerate(end):
+        record = dict(info[i]) if info is not None else {}
+        rollouts.append(
+            Rollout(
+                times[i, : k + 1],
+                states[i, : k + 1],
+                estimates[i, : k + 1],
+                obs[i, : k + 1],
+                actions[i, :k],
+                status,
+                reason,
+                [{"time": float(times[i, k]), "kind": status, "reason": reason}],
+                record,
+            )
+        )
+    return rollouts
