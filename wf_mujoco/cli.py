@@ -9,6 +9,8 @@ wf-mujoco systems list
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
 
 import numpy as np
@@ -30,6 +32,58 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--scenario", action="append", help="only this scenario (repeatable)")
     demo.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+    def world_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("scenario", help="a built-in scenario name or a .toml path")
+        p.add_argument("--plan", default="tracker", help="plan name (default: tracker)")
+        p.add_argument("--filter", default="perfect", help="filter name (default: perfect)")
+        p.add_argument(
+            "--mismatch",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="a mismatch, e.g. mass_scale=1.2 or friction_scale=uniform:0.3 (repeatable)",
+        )
+        p.add_argument("--seed", type=int, default=0)
+        p.add_argument("--horizon", type=float, help="seconds (default: the scenario's)")
+
+    def video_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--camera", default="track", choices=["track", "top"])
+        p.add_argument("--width", type=int, default=320)
+        p.add_argument("--height", type=int, default=240)
+        p.add_argument("--fps", type=float, help="frames per second (default: real time)")
+        p.add_argument(
+            "--quality",
+            default="fast",
+            choices=["fast", "default"],
+            help="fast: no shadows or reflections (default)",
+        )
+
+    roll = sub.add_parser("rollout", help="one closed-loop rollout in MuJoCo")
+    world_options(roll)
+    roll.add_argument("--video", help="also render it to this .mp4 or .gif")
+    roll.add_argument("--save", help="save the rollout record to this .npz")
+    roll.add_argument("--json", action="store_true", help="print one JSON object")
+    video_options(roll)
+
+    rend = sub.add_parser("render", help="render a closed-loop rollout to a video")
+    world_options(rend)
+    rend.add_argument("--out", required=True, help="the video file (.mp4 or .gif)")
+    video_options(rend)
+
+    gap = sub.add_parser("gap", help="prediction error of the model f against MuJoCo")
+    gap.add_argument("scenario", help="a built-in scenario name or a .toml path")
+    gap.add_argument("--samples", type=int, default=32, help="random (state, action) pairs")
+    gap.add_argument("--horizon", type=int, default=20, help="H, in control periods")
+    gap.add_argument(
+        "--mismatch",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help=f"the mismatched setting (default: {' '.join(DEFAULT_GAP_MISMATCH)})",
+    )
+    gap.add_argument("--seed", type=int, default=0)
+    gap.add_argument("--json", action="store_true", help="print JSON rows")
 
     scen = sub.add_parser("scenarios", help="list or show scenarios").add_subparsers(
         dest="action", required=True
@@ -61,6 +115,95 @@ def _demo(args: argparse.Namespace) -> None:
     )
     print(format_demo_table(table))
     print(f"figure: {path}")
+
+
+DEFAULT_GAP_MISMATCH = ("mass_scale=uniform:0.2", "actuator_gain_scale=uniform:0.2")
+
+
+def _json_value(v):
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
+def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
+    from wf_mujoco import scenarios
+    from wf_mujoco.sim.run import render_run, run_rollout
+
+    sc = scenarios.load(args.scenario)
+    run = run_rollout(
+        sc,
+        plan=args.plan,
+        filter=args.filter,
+        mismatch=args.mismatch,
+        seed=args.seed,
+        horizon=args.horizon,
+    )
+    r = run.rollout
+    metrics = r.metrics(sc) | {"mismatch": r.info["mismatch_values"], "seed": args.seed}
+    if video:
+        metrics["video"] = str(
+            render_run(
+                run,
+                video,
+                camera=args.camera,
+                width=args.width,
+                height=args.height,
+                fps=args.fps,
+                fast=args.quality == "fast",
+                progress=not getattr(args, "json", False),
+            )
+        )
+    if getattr(args, "save", None):
+        metrics["saved"] = str(r.save(args.save))
+    if getattr(args, "json", False):
+        print(json.dumps({k: _json_value(v) for k, v in metrics.items()}))
+        return
+    print(f"{sc.name}: {r.status} after {metrics['time']:.2f} s ({r.steps} steps): {r.reason}")
+    print(
+        f"  final error {metrics['final_error']:.3f} (≤ 1 is inside the goal), path "
+        f"{metrics['path_length']:.2f} m, control effort {metrics['control_effort']:.3g}"
+    )
+    if r.info["mismatch_values"]:
+        print(f"  mismatch: {r.info['mismatch_values']}")
+    for key in ("video", "saved"):
+        if key in metrics:
+            print(f"  {key}: {metrics[key]}")
+
+
+def _render(args: argparse.Namespace) -> None:
+    _rollout(args, video=args.out)
+
+
+def _gap(args: argparse.Namespace) -> None:
+    import numpy as np
+
+    from wf_mujoco import scenarios
+    from wf_mujoco.sim.gap import format_gap, measure_gap
+    from wf_mujoco.sim.mismatch import MismatchSpec
+    from wf_mujoco.sim.world import TrueWorld, build_world_model
+
+    if args.samples < 1 or args.horizon < 1:
+        raise WfError("--samples and --horizon must be at least 1")
+    sc = scenarios.load(args.scenario)
+    spec = MismatchSpec.parse(args.mismatch if args.mismatch else DEFAULT_GAP_MISMATCH)
+    nominal = build_world_model(sc)
+    rows = []
+    for label, mismatch in (("nominal", None), (" ".join(spec.to_strings()), spec)):
+        rng = np.random.default_rng(args.seed)
+
+        def make(rng, mismatch=mismatch):
+            seed = int(rng.integers(2**31))
+            if mismatch is None:
+                return TrueWorld(sc, seed=seed, world_model=nominal)
+            return TrueWorld(sc, mismatch=mismatch, seed=seed)
+
+        rows += measure_gap(
+            make, sc, samples=args.samples, horizon=args.horizon, rng=rng, setting=label
+        )
+    if args.json:
+        print(json.dumps([{k: _json_value(v) for k, v in r.as_dict().items()} for r in rows]))
+    else:
+        print(f"{sc.name} ({sc.system.name}): error of f's prediction against MuJoCo")
+        print(format_gap(rows))
 
 
 def _scenarios_list(args: argparse.Namespace) -> None:
@@ -112,6 +255,9 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     handlers = {
         ("demo", None): _demo,
+        ("rollout", None): lambda a: _rollout(a, video=a.video),
+        ("render", None): _render,
+        ("gap", None): _gap,
         ("scenarios", "list"): _scenarios_list,
         ("scenarios", "show"): _scenarios_show,
         ("systems", "list"): _systems_list,

@@ -1,7 +1,7 @@
 """The model gap: how far the simplified model's prediction is from MuJoCo's.
 
-From random collision-free states and random actions, the true world is set to x₀ and
-driven for H control periods; the simplified model predicts the same H steps with
+From random collision-free states and random actions, the true world is set to x₀,
+driven with the action until its actuators settle, then for H more control periods; the simplified model predicts the same H steps with
 ``system.step``. The errors (position, heading, velocity) after one step and after H
 steps, with and without mismatch, are what the filters' noise and the robustness
 results are read against.
@@ -101,6 +101,7 @@ def measure_gap(
     horizon: int = 20,
     rng: np.random.Generator,
     setting: str = "nominal",
+    warmup: int = 10,
 ) -> list[GapRow]:
     """One-step and H-step prediction errors of f against a world.
 
@@ -112,6 +113,10 @@ def measure_gap(
         horizon: H, in control periods.
         rng: the source of every random choice.
         setting: the label of this row.
+        warmup: control periods the action is applied before the comparison starts from
+            the state reached, so that actuators have settled (a robot placed at rest
+            cannot be at the commanded speed yet; that start-up lag is not model error
+            of a moving robot).
 
     Returns:
         rows for horizon 1 and horizon H; a sample that hits an obstacle before a
@@ -128,7 +133,11 @@ def measure_gap(
         world = make_world(rng)
         world.reset(x0)
         dt = world.control_period
-        x_model = x0.copy()
+        for _ in range(warmup):
+            world.apply(u)
+        if world.collided():
+            continue
+        x_model = world.state()
         for k in range(1, horizon + 1):
             world.apply(u)
             if world.collided():  # f knows no obstacles: a contact ends the comparison

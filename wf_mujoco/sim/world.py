@@ -179,6 +179,7 @@ class TrueWorld:
         control_period: seconds per control; a whole number of physics steps.
         observation_names: the names of y's components.
         nominal_noise: the sensor noise a filter designer assumes (before mismatch).
+        qpos_log: MuJoCo's qpos at the reset and after every control period, for video.
     """
 
     def __init__(
@@ -231,6 +232,7 @@ class TrueWorld:
         self._queue = deque([self._rest_ctrl.copy() for _ in range(self.latency)])
         self._hit = bool((d.sensordata[self.world.hit_adr] > 0).any())
         self._warnings = _warning_counts(d)
+        self.qpos_log = [d.qpos.copy()]
 
     def observe(self) -> np.ndarray:
         """The observation y ``(p,)``: sensor readings with noise (NaN: a dropout)."""
@@ -252,6 +254,7 @@ class TrueWorld:
         mujoco.mj_forward(m, d)
         self._hit |= bool((d.sensordata[hit] > 0).any())
         self.time += self.control_period
+        self.qpos_log.append(d.qpos.copy())
 
     def collided(self) -> bool:
         """Whether the robot has touched an obstacle or a wall since the reset."""

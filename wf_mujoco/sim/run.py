@@ -1,0 +1,110 @@
+"""One closed-loop rollout in MuJoCo by names, and its video: what the CLI and demo run."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from wf_mujoco.feedback import Plan, make_plan
+from wf_mujoco.sensing import make_filter
+from wf_mujoco.sim.executor import Rollout, execute
+from wf_mujoco.sim.mismatch import MismatchSpec, geometry_overrides
+from wf_mujoco.sim.world import TrueWorld, build_world_model
+
+
+@dataclass(frozen=True)
+class RolloutRun:
+    """A rollout with the world and plan that produced it.
+
+    Attributes:
+        rollout: the record.
+        world: the TrueWorld (its ``qpos_log`` replays the rollout).
+        plan: the plan executed.
+    """
+
+    rollout: Rollout
+    world: TrueWorld
+    plan: Plan
+
+
+def run_rollout(
+    scenario,
+    *,
+    plan: str = "tracker",
+    filter: str = "perfect",
+    mismatch: Sequence[str] | MismatchSpec | None = None,
+    seed: int = 0,
+    horizon: float | None = None,
+) -> RolloutRun:
+    """Execute the plan ``plan`` with the filter ``filter`` in a TrueWorld of ``scenario``.
+
+    ``mismatch`` is a MismatchSpec or ``KEY=VALUE`` strings (``mass_scale=uniform:0.2``).
+    The rollout's ``info`` records the names, the seed and every sampled mismatch value.
+    """
+    spec = mismatch if isinstance(mismatch, MismatchSpec) else MismatchSpec.parse(mismatch or [])
+    world = TrueWorld(scenario, mismatch=spec, seed=seed)
+    the_plan = make_plan(plan, scenario)
+    info = {
+        "scenario": scenario.name,
+        "plan": plan,
+        "filter": filter,
+        "seed": seed,
+        "mismatch": spec.to_strings(),
+        "mismatch_values": world.sample.to_dict(),
+    }
+    rollout = execute(world, the_plan, make_filter(filter, world), horizon=horizon, info=info)
+    return RolloutRun(rollout, world, the_plan)
+
+
+def planned_path(plan: Plan) -> np.ndarray | None:
+    """The positions ``(K, 2)`` a plan follows, if it has a path or a reference."""
+    path = getattr(plan, "path", None)
+    if path is not None:
+        return np.asarray(getattr(path, "points", path), dtype=float)
+    if plan.reference is not None:
+        return np.asarray(plan.reference, dtype=float)[:, :2]
+    return None
+
+
+def render_run(
+    run: RolloutRun,
+    path: str | Path,
+    *,
+    camera: str = "track",
+    width: int = 320,
+    height: int = 240,
+    fps: float | None = None,
+    fast: bool = True,
+    progress: bool = True,
+) -> Path:
+    """Render a rollout into ``path`` (.mp4 or .gif) with its planned path and goal drawn.
+
+    ``fps`` defaults to real time (one frame per control period).
+    """
+    from wf_mujoco.render.video import render_rollout
+
+    world = run.world
+    scenario = world.scenario
+    ix, iy = scenario.system.config_indices[:2]
+    drawn = planned_path(run.plan)
+    if drawn is not None and scenario.system.config_indices[:2] != (0, 1):
+        drawn = drawn[:, [ix, iy]]
+    # The same robot (geometry included) with the path drawn in; qpos has the same layout.
+    render_model = build_world_model(
+        scenario, geometry=geometry_overrides(world.sample), plan_path=drawn
+    ).scene.model
+    fps = fps or 1.0 / world.control_period
+    return render_rollout(
+        render_model,
+        np.array(world.qpos_log),
+        path,
+        camera=camera,
+        fps=fps,
+        width=width,
+        height=height,
+        fast=fast,
+        progress=progress,
+    )
