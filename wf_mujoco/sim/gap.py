@@ -1,8 +1,8 @@
 """The model gap: how far the simplified model's prediction is from MuJoCo's.
 
-From random collision-free states and random actions, the true world is set to x₀,
-driven with the action until its actuators settle, then for H more control periods; the simplified model predicts the same H steps with
-``system.step``. The errors (position, heading, velocity) after one step and after H
+From random collision-free states and random actions, the true world is set to x₀ and
+driven with the action until its actuators settle; from the state reached, MuJoCo and
+the simplified model (``system.step``) then run the same H control periods. The errors (position, heading, velocity) after one step and after H
 steps, with and without mismatch, are what the filters' noise and the robustness
 results are read against.
 """
