@@ -2,9 +2,9 @@
 
 From random collision-free states and random actions, the true world is set to x₀ and
 driven with the action until its actuators settle; from the state reached, MuJoCo and
-the simplified model (``system.step``) then run the same H control periods. The errors (position, heading, velocity) after one step and after H
-steps, with and without mismatch, are what the filters' noise and the robustness
-results are read against.
+the simplified model (``system.step``) then run the same H control periods. The errors
+(position, heading, velocity) after one step and after H steps, with and without
+mismatch, are what the filters' noise and the robustness results are read against.
 """
 
 from __future__ import annotations
