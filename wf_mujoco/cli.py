@@ -26,9 +26,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    demo = sub.add_parser("demo", help="simulate every scenario's model and write a figure")
+    demo = sub.add_parser(
+        "demo", help="closed-loop MuJoCo rollouts of every scenario: a table, a figure, a video"
+    )
     demo.add_argument("--out", default="wf_demo", help="output directory (default: wf_demo)")
-    demo.add_argument("--rollouts", type=int, default=8, help="rollouts per scenario")
+    demo.add_argument("--rollouts", type=int, default=8, help="perturbed worlds per scenario")
+    demo.add_argument("--no-video", action="store_true", help="skip the video")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--scenario", action="append", help="only this scenario (repeatable)")
     demo.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -106,15 +109,17 @@ def _demo(args: argparse.Namespace) -> None:
 
     if args.rollouts < 1:
         raise WfError("--rollouts must be at least 1")
-    path, table = run_demo(
+    files, table = run_demo(
         args.out,
         rollouts=args.rollouts,
         seed=args.seed,
         names=args.scenario,
+        video=not args.no_video,
         progress=not args.no_progress,
     )
     print(format_demo_table(table))
-    print(f"figure: {path}")
+    for kind, path in files.items():
+        print(f"{kind}: {path}")
 
 
 DEFAULT_GAP_MISMATCH = ("mass_scale=uniform:0.2", "actuator_gain_scale=uniform:0.2")

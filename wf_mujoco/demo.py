@@ -1,106 +1,47 @@
-"""The demo: every built-in scenario's model driven by random actions among its obstacles.
+"""The demo: closed-loop rollouts of every built-in scenario in MuJoCo, a figure, a video.
 
-Each rollout holds a random action from the system's finite action set U_d (uniform in
-the action bounds where U_d is absent) for a random duration, integrates the discrete-time
-model ``system.step`` once per control period, and checks each segment for collision at
-a stated resolution. It stops at the first collision, on reaching the goal, or at the
-scenario's horizon. This is what exists before planners do: it shows each model moving
-in its world and that the collision checks stop it at the walls.
+For each scenario, ``rollouts`` perturbed MuJoCo worlds run in lockstep
+(:class:`~wf_mujoco.sim.batch.BatchedWorlds`) with the system's baseline tracker of a grid
+reference path (pure pursuit or PD) and, for the linear systems, a Kalman filter on GPS
+and velocimeter readings (perfect state feedback otherwise). Each world draws its own
+mismatch (mass and actuator gain ±20 %, a small initial-state error). The demo prints a
+table of outcomes, draws every true trajectory over its scenario, and re-simulates one
+world from its seed alone into a video, checking that it reproduces.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from wf_mujoco import scenarios
+from wf_mujoco.feedback import make_plan
 from wf_mujoco.render import draw_scenario, draw_trajectory, save_figure
-from wf_mujoco.scenarios import Scenario
+from wf_mujoco.sensing import make_filter
+from wf_mujoco.sensing.kalman import LINEAR_SYSTEMS
+from wf_mujoco.sim.batch import BatchedWorlds, execute_batch
+from wf_mujoco.sim.mismatch import MismatchSpec
 from wf_mujoco.textable import format_table
 
-
-@dataclass(frozen=True)
-class RandomRollout:
-    """One random-action rollout of a scenario's model.
-
-    Attributes:
-        states: (T, n) states, one per control period; after a collision the last one is
-            the first colliding state found along the final segment.
-        actions: (T - 1, m) actions applied.
-        collided: whether it stopped in collision (found at the checker's resolution).
-        reached_goal: whether it stopped in the goal region.
-        checks: collision checks done.
-    """
-
-    states: np.ndarray
-    actions: np.ndarray
-    collided: bool
-    reached_goal: bool
-    checks: int
-
-    @property
-    def duration(self) -> int:
-        """Number of control periods simulated."""
-        return len(self.actions)
+DEMO_MISMATCH = (
+    "mass_scale=uniform:0.2",
+    "actuator_gain_scale=uniform:0.2",
+    "initial_state_error=0.05",
+)
 
 
-def random_rollout(
-    scenario: Scenario,
-    rng: np.random.Generator,
-    *,
-    hold: tuple[float, float] = (0.5, 3.0),
-    resolution: float = 0.05,
-    horizon: float | None = None,
-) -> RandomRollout:
-    """Drive the scenario's model with random held actions until collision, goal or horizon.
-
-    Args:
-        rng: the source of every random choice.
-        hold: range [s] of the random time each action is held.
-        resolution: collision-check resolution along each segment [m].
-        horizon: the longest rollout [s]; the scenario's true-world horizon by default.
-    """
-    system, dt = scenario.system, scenario.true_world.control_period
-    steps = math.ceil((horizon or scenario.true_world.horizon) / dt)
-    states, actions = [scenario.start.copy()], []
-    collided = reached = False
-    checks, u, left = 0, None, 0
-    for _ in range(steps):
-        if left == 0:
-            u = _random_action(system, rng)
-            left = max(1, round(rng.uniform(*hold) / dt))
-        x = states[-1]
-        x_next = system.step(x, u, dt)
-        segment = scenario.checker.check_trajectory(np.stack([x, x_next]), resolution)
-        checks += segment.checks
-        actions.append(u)
-        left -= 1
-        if not segment.free:
-            states.append(segment.state)
-            collided = True
-            break
-        states.append(x_next)
-        if scenario.in_goal(x_next):
-            reached = True
-            break
-    return RandomRollout(
-        states=np.array(states),
-        actions=np.array(actions).reshape(-1, system.action_dim),
-        collided=collided,
-        reached_goal=reached,
-        checks=checks,
-    )
+def demo_filter(system) -> str:
+    """The filter the demo uses: Kalman for the linear systems, perfect state otherwise."""
+    return "kalman" if system.name in LINEAR_SYSTEMS else "perfect"
 
 
-def _random_action(system, rng: np.random.Generator) -> np.ndarray:
-    if system.action_set is not None:
-        return system.action_set[rng.integers(len(system.action_set))]
-    return rng.uniform(system.action_lower, system.action_upper)
+def world_seeds(seed: int, index: int, count: int) -> list[int]:
+    """The seeds of scenario ``index``'s worlds, derived from the demo's ``seed``."""
+    return [int(s) for s in np.random.SeedSequence([seed, index]).generate_state(count)]
 
 
 def run_demo(
@@ -109,63 +50,85 @@ def run_demo(
     rollouts: int = 8,
     seed: int = 0,
     names: list[str] | None = None,
+    video: bool = True,
     progress: bool = True,
-) -> tuple[Path, list[dict]]:
-    """Random rollouts of every scenario, a figure of them all, and a table of statistics.
+) -> tuple[dict[str, Path], list[dict]]:
+    """Closed-loop MuJoCo rollouts of every scenario, a figure, and a video of one.
 
     Args:
-        out: directory for ``demo.png``.
-        rollouts: rollouts per scenario.
-        seed: the seed; the same seed gives the same figure and table.
+        out: directory for ``demo.png`` and ``demo.mp4``.
+        rollouts: perturbed worlds per scenario.
+        seed: the seed; the same seed gives the same figure, table and video.
         names: scenarios to run (all built-in ones by default).
+        video: render the video.
 
     Returns:
-        (path of the figure, one statistics row per scenario).
+        (the files written, one statistics row per scenario).
     """
     from tqdm import tqdm
 
     names = names or scenarios.names()
     loaded = [scenarios.load(n) for n in names]
-    seeds = np.random.SeedSequence(seed).spawn(len(loaded))
+    spec = MismatchSpec.parse(DEMO_MISMATCH)
     cols = min(4, len(loaded))
-    rows_n = math.ceil(len(loaded) / cols)
-    fig = Figure(figsize=(4.2 * cols, 3.8 * rows_n), layout="constrained")
-    table = []
-    bar = tqdm(total=len(loaded) * rollouts, desc="demo rollouts", disable=not progress)
-    for k, (scenario, ss) in enumerate(zip(loaded, seeds, strict=True)):
-        rng = np.random.default_rng(ss)
-        ax = fig.add_subplot(rows_n, cols, k + 1)
-        draw_scenario(ax, scenario)
+    fig = Figure(figsize=(4.2 * cols, 3.8 * math.ceil(len(loaded) / cols)), layout="constrained")
+    table, first_success = [], None
+    bar = tqdm(loaded, desc="demo", unit="scenario", disable=not progress)
+    for k, sc in enumerate(bar):
+        bar.set_postfix_str(sc.name)
+        seeds = world_seeds(seed, k, rollouts)
+        filt = demo_filter(sc.system)
         t0 = time.perf_counter()
-        results = []
-        for i in range(rollouts):
-            r = random_rollout(scenario, rng)
-            results.append(r)
-            color = f"C{(i + 1) % 10}"
-            draw_trajectory(ax, scenario, r.states, color=color, footprints=3, collided=r.collided)
-            bar.update()
+        worlds = BatchedWorlds(sc, seeds, mismatch=spec)
+        results = execute_batch(worlds, make_plan("tracker", sc), make_filter(filt, worlds))
         elapsed = time.perf_counter() - t0
-        steps = sum(r.duration for r in results)
+        ax = fig.add_subplot(math.ceil(len(loaded) / cols), cols, k + 1)
+        draw_scenario(ax, sc)
+        for i, r in enumerate(results):
+            draw_trajectory(ax, sc, r.states, color=f"C{(i + 1) % 10}", footprints=2,
+                            collided=r.collided)  # fmt: skip
+        periods = sum(r.steps for r in results)
+        ok = [r.success for r in results]
+        if first_success is None and any(ok):
+            first_success = (sc, seeds[ok.index(True)], results[ok.index(True)], filt)
         table.append(
             {
-                "scenario": scenario.name,
-                "system": scenario.system.name,
+                "scenario": sc.name,
+                "system": sc.system.name,
+                "filter": filt,
                 "rollouts": rollouts,
-                "collided": sum(r.collided for r in results),
-                "reached_goal": sum(r.reached_goal for r in results),
-                "mean_time_s": steps * scenario.true_world.control_period / rollouts,
-                "steps_per_s": steps / elapsed if elapsed > 0 else float("nan"),
-                "checks": sum(r.checks for r in results),
+                "success": sum(ok),
+                "collision": sum(r.collided for r in results),
+                "diverged": sum(r.status == "diverged" for r in results),
+                "mean_time_s": float(np.mean([r.times[-1] for r in results])),
+                "mean_final_error": float(np.mean([r.metrics(sc)["final_error"] for r in results])),
+                "steps_per_s": periods * worlds.world.substeps / elapsed,
             }
         )
     bar.close()
-    fig.suptitle(f"Random actions from U_d among each scenario's obstacles (seed {seed})")
-    path = save_figure(fig, Path(out) / "demo.png")
-    return path, table
+    fig.suptitle(
+        f"Tracker of a grid path in MuJoCo, {rollouts} perturbed worlds each "
+        f"({', '.join(DEMO_MISMATCH)}; seed {seed})"
+    )
+    files = {"figure": save_figure(fig, Path(out) / "demo.png")}
+    if video and first_success is not None:
+        files["video"] = _video(first_success, spec, Path(out) / "demo.mp4", progress)
+    return files, table
+
+
+def _video(found, spec: MismatchSpec, path: Path, progress: bool) -> Path:
+    """Re-simulate one world from its seed alone, check it reproduces, and render it."""
+    from wf_mujoco.sim.run import render_run, run_rollout
+
+    sc, world_seed, batched, filt = found
+    run = run_rollout(sc, filter=filt, mismatch=spec, seed=world_seed)
+    if not np.array_equal(run.rollout.states, batched.states):
+        raise RuntimeError(f"{sc.name}: the re-simulated rollout differs from the batched one")
+    return render_run(run, path, camera="top", progress=progress)
 
 
 def format_demo_table(rows: list[dict]) -> str:
     """The demo's statistics as an aligned text table."""
-    header = ["scenario", "system", "rollouts", "collided", "reached_goal", "mean_time_s"]
-    header += ["steps_per_s", "checks"]
+    header = ["scenario", "system", "filter", "rollouts", "success", "collision", "diverged"]
+    header += ["mean_time_s", "mean_final_error", "steps_per_s"]
     return format_table(header, [[r[h] for h in header] for r in rows])

@@ -83,17 +83,41 @@ def test_load_by_path(tmp_path):
     assert a.source == str(path)
 
 
+def random_open_loop(sc, rng, periods=100):
+    """Random actions from U_d (uniform in the bounds without one), each held 5 periods."""
+    from wf_mujoco.feedback import OpenLoop, rest_action
+
+    system = sc.system
+    if system.action_set is not None:
+        picks = system.action_set[rng.integers(len(system.action_set), size=periods // 5)]
+    else:
+        picks = rng.uniform(
+            system.action_lower, system.action_upper, (periods // 5, system.action_dim)
+        )
+    actions = np.repeat(picks, 5, axis=0)
+    return OpenLoop(actions, sc.true_world.control_period, final_action=rest_action(system))
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_seeded_rollouts_reproduce_and_respect_obstacles(name):
-    """Same seed, same rollout; a rollout never passes through an obstacle unnoticed."""
-    from wf_mujoco.demo import random_rollout
+    """Same seed, same rollout on the model; a rollout never passes an obstacle unnoticed."""
+    from wf_mujoco.sensing import PerfectState
+    from wf_mujoco.sim.executor import execute
+    from wf_mujoco.sim.model_world import ModelWorld
 
     sc = scenarios.load(name)
-    a = random_rollout(sc, np.random.default_rng(11), horizon=5.0)
-    b = random_rollout(sc, np.random.default_rng(11), horizon=5.0)
-    c = random_rollout(sc, np.random.default_rng(12), horizon=5.0)
+    runs = [
+        execute(
+            ModelWorld(sc),
+            random_open_loop(sc, np.random.default_rng(s)),
+            PerfectState(),
+            horizon=5.0,
+        )
+        for s in (11, 11, 12)
+    ]
+    a, b, c = runs
     np.testing.assert_array_equal(a.states, b.states)
+    assert not np.array_equal(a.actions[:3], c.actions[:3]) or len(a.actions) < 3
     assert a.states.shape[1] == sc.system.state_dim and np.isfinite(a.states).all()
-    assert not np.array_equal(a.actions, c.actions) or len(a.actions) < 3
     assert sc.is_free(a.states[:-1]).all()
     assert a.collided == (not sc.is_free(a.states[-1]))
