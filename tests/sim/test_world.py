@@ -66,7 +66,8 @@ def test_control_latency_delays_the_action_by_whole_periods():
     np.testing.assert_array_equal(r_late.states[2:], r_now.states[:-2])
 
 
-def test_a_blown_up_simulation_is_a_diverged_rollout():
+def test_a_blown_up_simulation_is_a_diverged_rollout(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT where it warns
     sc = scenarios.load("canyon-landing")
     world = TrueWorld(sc, mismatch=MismatchSpec.parse(["thrust_scale=1e13"]))
     r = execute(world, Constant([0.0, 0.0, 1.0]), PerfectState())
