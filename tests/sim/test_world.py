@@ -82,3 +82,48 @@ def test_observations_are_named_and_noisy():
     names = world.observation_names
     assert names[:3] == ("gps_x", "gps_y", "heading")
     assert 0 < abs(y[0] - x[0]) < 0.1 and abs(y[2] - x[2]) < 0.05
+
+
+def _with_model(tmp_path, xml: str):
+    from wf_mujoco.scenarios import _library
+
+    (tmp_path / "robot.xml").write_text(xml)
+    text = (_library() / "open-field.toml").read_text()
+    text = text.replace("[true_world]", '[true_world]\nmodel = "robot.xml"')
+    path = tmp_path / "custom.toml"
+    path.write_text(text)
+    return scenarios.load(path)
+
+
+def test_a_custom_mjcf_replaces_the_template(tmp_path):
+    from wf_mujoco.resources import asset_xml
+
+    xml = asset_xml("car").replace('model="car"', 'model="my-car"')
+    assert 'model="my-car"' in xml
+    sc = _with_model(tmp_path, xml)
+    assert sc.true_world.model == str(tmp_path / "robot.xml")
+    r = execute(TrueWorld(sc), Constant([1.0, 0.0]), PerfectState(), horizon=1.0)
+    assert r.status == "timeout" and r.states[-1, 0] > 3.5
+
+
+def test_an_invalid_mjcf_names_the_file_and_mujocos_message(tmp_path):
+    from wf_mujoco.errors import ConfigError
+
+    sc = _with_model(tmp_path, "<mujoco><worldbody><body name='base'></mujoco>")
+    with pytest.raises(ConfigError, match=r"robot\.xml.*invalid MJCF") as info:
+        TrueWorld(sc)
+    assert "\n" not in str(info.value)
+    sc = _with_model(tmp_path, "<mujoco><worldbody><body name='base'/></worldbody></mujoco>")
+    with pytest.raises(ConfigError, match=r"give it the element names of assets/car\.xml"):
+        TrueWorld(sc)
+
+
+def test_a_missing_mjcf_file_is_a_scenario_error(tmp_path):
+    from wf_mujoco.errors import ConfigError
+    from wf_mujoco.scenarios import _library
+
+    text = (_library() / "open-field.toml").read_text()
+    path = tmp_path / "s.toml"
+    path.write_text(text.replace("[true_world]", '[true_world]\nmodel = "nope.xml"'))
+    with pytest.raises(ConfigError, match="no MJCF file"):
+        scenarios.load(path)

@@ -20,7 +20,8 @@ class TrueWorldSettings:
         physics_dt: MuJoCo integration step [s].
         control_period: time a control is held [s]; a whole number of physics steps.
         horizon: the longest a rollout may run [s].
-        model: name of the MJCF model in ``assets/`` (None: the system's default model).
+        model: path of an MJCF file that replaces the system's template in ``assets/``
+            (it must have the template's element names); None for the template.
     """
 
     physics_dt: float = 0.002

@@ -36,6 +36,7 @@ The format, with every key::
     physics_dt = 0.002
     control_period = 0.05
     horizon = 60.0
+    model = "my_car.xml"               # optional: an MJCF file replacing the template
 """
 
 from __future__ import annotations
@@ -296,15 +297,16 @@ def _true_world(value: Any, src: TomlSource) -> TrueWorldSettings:
         if key in table:
             kwargs[key] = as_float(table[key], src, f"true_world.{key}", positive=True)
     if "model" in table:
-        from wf_mujoco.resources import asset_names
-
-        model = as_str(table["model"], src, "true_world.model")
-        if model not in asset_names():
+        model = Path(as_str(table["model"], src, "true_world.model"))
+        if not model.is_absolute() and src.origin not in ("<string>",):
+            model = Path(src.origin).parent / model
+        if not model.is_file():
             raise src.error(
                 "true_world.model",
-                f"unknown MJCF model {model!r}; known models: {', '.join(asset_names())}",
+                f"no MJCF file at {model}; give a path (relative to the scenario file) to a "
+                "model with the element names of the system's template in assets/",
             )
-        kwargs["model"] = model
+        kwargs["model"] = str(model)
     return _build(src, "true_world", TrueWorldSettings, **kwargs)
 
 

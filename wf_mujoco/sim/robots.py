@@ -91,6 +91,7 @@ def robot_spec(
     footprint: Footprint | None = None,
     *,
     geometry: Mapping[str, float] | None = None,
+    mjcf: str | None = None,
 ) -> mujoco.MjSpec:
     """The MuJoCo model of ``system`` as an editable spec, sized to the system and footprint.
 
@@ -102,6 +103,8 @@ def robot_spec(
             ``wheel_radius_scale``, ``wheelbase_scale``, ``track_scale``, ``mass_scale``
             (and ``hitch_length_scale`` for car-trailers); :func:`geometry_keys` lists the
             ones a system accepts.
+        mjcf: path of an MJCF file to use instead of the template; it must have the
+            template's element names, which the builder edits.
 
     Raises:
         UnknownNameError: no MuJoCo model for this system.
@@ -118,8 +121,23 @@ def robot_spec(
             f"the {robot.asset} model of {system.name!r} takes a footprint of type {allowed}; "
             f"got {type(footprint).__name__}"
         )
-    spec = mujoco.MjSpec.from_string(resources.asset_xml(robot.asset))
-    robot.build(spec, system, footprint, scales)
+    source = mjcf or f"assets/{robot.asset}.xml"
+    try:
+        spec = (
+            mujoco.MjSpec.from_file(mjcf)
+            if mjcf
+            else mujoco.MjSpec.from_string(resources.asset_xml(robot.asset))
+        )
+    except ValueError as exc:
+        raise ConfigError(f"invalid MJCF: {' '.join(str(exc).split())}", source=source) from None
+    try:
+        robot.build(spec, system, footprint, scales)
+    except (AttributeError, KeyError, IndexError, TypeError) as exc:
+        raise ConfigError(
+            f"the {system.name} builder cannot size this model ({type(exc).__name__}: {exc}); "
+            f"give it the element names of assets/{robot.asset}.xml",
+            source=source,
+        ) from None
     return spec
 
 

@@ -106,7 +106,9 @@ def build_world_model(
     sensors = sensors or default_sensors(system)
     keys = set(robots.geometry_keys(system))
     geometry = {k: v for k, v in (geometry or {}).items() if k in keys}
-    spec = robots.robot_spec(system, scenario.footprint, geometry=geometry)
+    spec = robots.robot_spec(
+        system, scenario.footprint, geometry=geometry, mjcf=scenario.true_world.model
+    )
     if lag_ready:
         prepare_spec(spec)
     adapter = robots.adapter_for(system)
