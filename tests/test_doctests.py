@@ -1,0 +1,14 @@
+"""The usage examples in module docstrings run."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+
+import pytest
+
+
+@pytest.mark.parametrize("module", ["wf_mujoco.sim", "wf_mujoco.scenarios", "wf_mujoco.sim.robots"])
+def test_docstring_examples(module):
+    result = doctest.testmod(importlib.import_module(module))
+    assert result.attempted > 0 and result.failed == 0
