@@ -229,12 +229,15 @@ def execute_batch(
         t, x, y = worlds.time, worlds.state(), worlds.observe()
         times[active, k + 1], states[active, k + 1], obs[active, k + 1] = t, x[active], y[active]
         why, hit = worlds.diverged(), worlds.collided()
+        finite = np.isfinite(x).all(axis=1)
+        in_goal = np.zeros(B, dtype=bool)
+        in_goal[finite] = scenario.in_goal(x[finite])
         for i in np.flatnonzero(active):
-            if why[i] is not None or not np.isfinite(x[i]).all():
+            if why[i] is not None or not finite[i]:
                 stop(i, k + 1, "diverged", why[i] or "the state became non-finite")
             elif hit[i]:
                 stop(i, k + 1, "collision", "the robot touched an obstacle or a wall")
-            elif scenario.in_goal(x[i]):
+            elif in_goal[i]:
                 stop(i, k + 1, "goal", "reached the goal region")
         active &= np.array([e is None for e in end])
         # Finished worlds get finite stand-ins; their filter rows are no longer read.
