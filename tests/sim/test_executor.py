@@ -57,6 +57,13 @@ def test_open_loop_replays_the_tracker_exactly_on_the_model():
     np.testing.assert_array_equal(r.states, plan.reference)
 
 
+def test_clipped_actions_are_counted_as_constraint_violations():
+    sc = scenarios.load("open-field")
+    r = execute(ModelWorld(sc), Constant([2.0, 0.0]), PerfectState(), horizon=1.0)
+    assert r.info["constraint_violations"] == r.steps == 20
+    np.testing.assert_array_equal(r.actions[:, 0], 1.0)  # clipped to speed_max
+
+
 class Exploding(Plan):
     def action(self, eta, t):
         return np.full((len(eta), 2), np.nan) if t > 0.2 else np.ones((len(eta), 2)) * 0.1
@@ -86,6 +93,8 @@ def test_rollout_saves_and_loads(tmp_path):
     back = Rollout.load(r.save(tmp_path / "r.npz"))
     for key in ("times", "states", "estimates", "observations", "actions"):
         np.testing.assert_array_equal(getattr(back, key), getattr(r, key))
-    assert (back.status, back.reason, back.info) == (r.status, r.reason, {"seed": 3})
+    assert (back.status, back.reason) == (r.status, r.reason)
+    assert back.info["seed"] == 3 and back.info["constraint_violations"] == 0
+    assert np.isnan(back.info["nees"])  # the perfect-state filter keeps no covariance
     # The double integrator under u = 0.5 for 0.25 s then rest: v = 0.125 m/s after.
     np.testing.assert_allclose(back.states[-1, 2:], [0.125, 0.125], atol=1e-12)

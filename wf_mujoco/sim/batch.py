@@ -22,7 +22,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from wf_mujoco.sim.executor import Rollout
+from wf_mujoco.sim.executor import Rollout, _Diagnostics, violations
 from wf_mujoco.sim.mismatch import (
     MismatchSample,
     MismatchSpec,
@@ -199,6 +199,7 @@ def execute_batch(
     states, estimates = np.full((B, steps + 1, n), np.nan), np.full((B, steps + 1, n), np.nan)
     obs, actions = np.full((B, steps + 1, p), np.nan), np.full((B, steps, m), np.nan)
     end: list[tuple[int, str, str] | None] = [None] * B
+    diag = _Diagnostics(B)
 
     def stop(i: int, k: int, status: str, reason: str) -> None:
         end[i] = (k, status, reason)
@@ -209,6 +210,7 @@ def execute_batch(
     filt.reset(np.tile(scenario.start, (B, 1)), prior_cov)
     estimates[:, 0] = filt.update(None, obs[:, 0], states[:, 0])
     eta = estimates[:, 0].copy()  # each world's latest information state
+    diag.filter_step(system, filt, states[:, 0], estimates[:, 0], np.arange(B))
     hit = worlds.collided()
     for i in range(B):
         if hit[i] or not scenario.is_free(states[i, 0]):
@@ -223,6 +225,7 @@ def execute_batch(
         for i in np.flatnonzero(bad):
             stop(i, k, "diverged", f"the plan returned a non-finite action {u[i]}")
         active &= ~bad
+        diag.clipped += active & violations(np.nan_to_num(u), system)
         u = np.clip(np.nan_to_num(u), system.action_lower, system.action_upper)
         worlds.apply(u, active)
         actions[active, k] = u[active]
@@ -247,12 +250,14 @@ def execute_batch(
                 stop(i, k + 1, "diverged", "the filter's estimate became non-finite")
             else:
                 estimates[i, k + 1] = eta[i] = est[i]
+        good = np.flatnonzero(active & np.isfinite(est).all(axis=1))
+        diag.filter_step(system, filt, x, est, good)
     for i in range(B):
         if end[i] is None:
             end[i] = (steps, "timeout", f"the goal was not reached within {horizon:g} s")
     rollouts = []
     for i, (k, status, reason) in enumerate(end):
-        record = dict(info[i]) if info is not None else {}
+        record = (dict(info[i]) if info is not None else {}) | diag.info(i)
         rollouts.append(
             Rollout(
                 times[i, : k + 1],

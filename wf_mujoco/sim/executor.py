@@ -49,7 +49,9 @@ class Rollout:
         status: one of ``goal``, ``collision``, ``timeout``, ``diverged``.
         reason: a sentence saying why the rollout ended.
         events: ``[{"time": t, "kind": ..., "reason": ...}]``.
-        info: scenario, plan, filter, seed, mismatch values and other metadata.
+        info: scenario, plan, filter, seed, mismatch values and other metadata, and the
+            executor's ``constraint_violations`` (actions the plan asked outside the
+            bounds, which were clipped) and ``nees`` (mean NEES; NaN without a covariance).
     """
 
     times: np.ndarray
@@ -131,6 +133,48 @@ class Rollout:
         return cls(**arrays, **meta)
 
 
+def violations(u: np.ndarray, system) -> np.ndarray:
+    """``(B,)``: whether each action of ``u`` ``(B, m)`` leaves the system's action bounds."""
+    tol = 1e-9
+    return ((u < system.action_lower - tol) | (u > system.action_upper + tol)).any(axis=-1)
+
+
+def nees(system, x_true: np.ndarray, estimate: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    """Normalised estimation error squared e^T P^-1 e ``(B,)``, angles wrapped.
+
+    Args:
+        x_true, estimate: ``(B, n)`` true and estimated states.
+        cov: ``(B, n, n)`` estimate covariances.
+    """
+    from wf_mujoco.angles import wrap_angle
+
+    e = np.asarray(x_true, dtype=float) - estimate
+    ang = list(system.angle_indices)
+    if ang:
+        e[:, ang] = wrap_angle(e[:, ang])
+    return np.einsum("bi,bi->b", e, np.linalg.solve(cov, e[..., None])[..., 0])
+
+
+class _Diagnostics:
+    """Per-world counts the metrics need: clipped actions and the running NEES."""
+
+    def __init__(self, batch: int):
+        self.clipped = np.zeros(batch, dtype=int)
+        self.nees_sum = np.zeros(batch)
+        self.nees_count = np.zeros(batch, dtype=int)
+
+    def filter_step(self, system, filt, x_true, estimate, rows) -> None:
+        if getattr(filt, "covariance", None) is None:
+            return
+        value = nees(system, x_true[rows], estimate[rows], np.asarray(filt.covariance)[rows])
+        self.nees_sum[rows] += value
+        self.nees_count[rows] += 1
+
+    def info(self, i: int) -> dict[str, Any]:
+        mean = self.nees_sum[i] / self.nees_count[i] if self.nees_count[i] else math.nan
+        return {"constraint_violations": int(self.clipped[i]), "nees": float(mean)}
+
+
 def _jsonable(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
@@ -171,6 +215,8 @@ def execute(
     estimates, obs = np.full((steps + 1, n), np.nan), np.full((steps + 1, p), np.nan)
     actions = np.full((steps, m), np.nan)
     events: list[dict[str, Any]] = []
+    diag = _Diagnostics(1)
+    every = np.array([0])
 
     def finish(k: int, status: str, reason: str) -> Rollout:
         events.append({"time": float(times[k]), "kind": status, "reason": reason})
@@ -183,7 +229,7 @@ def execute(
             status,
             reason,
             events,
-            dict(info or {}),
+            dict(info or {}) | diag.info(0),
         )
 
     k = 0
@@ -193,6 +239,7 @@ def execute(
         times[0], states[0], obs[0] = world.time, world.state(), world.observe()
         filt.reset(scenario.start[None], prior_cov)
         estimates[0] = filt.update(None, obs[0][None], states[0][None])[0]
+        diag.filter_step(system, filt, states[:1], estimates[:1], every)
     except Exception as exc:  # a world that cannot even start is a diverged rollout
         return finish(0, "diverged", f"initialisation failed: {type(exc).__name__}: {exc}")
     if world.collided() or not scenario.is_free(states[0]):
@@ -203,6 +250,7 @@ def execute(
             u = np.asarray(plan.action(estimates[k][None], float(times[k])), dtype=float)[0]
             if not np.isfinite(u).all():
                 return finish(k, "diverged", f"the plan returned a non-finite action {u}")
+            diag.clipped += violations(u[None], system)
             u = np.clip(u, system.action_lower, system.action_upper)
             world.apply(u)
             actions[k] = u
@@ -222,4 +270,5 @@ def execute(
             return finish(k + 1, "diverged", f"the filter failed: {type(exc).__name__}: {exc}")
         if not np.isfinite(estimates[k + 1]).all():
             return finish(k + 1, "diverged", "the filter's estimate became non-finite")
+        diag.filter_step(system, filt, states[k + 1 : k + 2], estimates[k + 1 : k + 2], every)
     return finish(steps, "timeout", f"the goal was not reached within {horizon:g} s")
