@@ -8,7 +8,10 @@ import importlib
 import pytest
 
 
-@pytest.mark.parametrize("module", ["wf_mujoco.sim", "wf_mujoco.scenarios", "wf_mujoco.sim.robots"])
+@pytest.mark.parametrize(
+    "module",
+    ["wf_mujoco.sim", "wf_mujoco.scenarios", "wf_mujoco.sim.robots", "wf_mujoco.evaluation"],
+)
 def test_docstring_examples(module):
     result = doctest.testmod(importlib.import_module(module))
     assert result.attempted > 0 and result.failed == 0

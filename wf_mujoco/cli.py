@@ -88,6 +88,34 @@ def _parser() -> argparse.ArgumentParser:
     gap.add_argument("--seed", type=int, default=0)
     gap.add_argument("--json", action="store_true", help="print JSON rows")
 
+    suite = sub.add_parser("suite", help="robustness evaluation suites").add_subparsers(
+        dest="action", required=True
+    )
+    suite.add_parser("list", help="list the built-in suites")
+    sshow = suite.add_parser("show", help="print a suite's TOML (copy it to make your own)")
+    sshow.add_argument("name")
+    srun = suite.add_parser("run", help="run (or resume) a suite into a results database")
+    srun.add_argument("suite", help="a built-in suite name or a .toml path")
+    srun.add_argument("--db", required=True, help="the SQLite results file")
+    where = srun.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    where.add_argument("--scheduler", help="address of a Dask scheduler, e.g. tcp://host:8786")
+    where.add_argument("--dask-local", type=int, metavar="N", help="start a local Dask cluster")
+    srun.add_argument("--no-progress", action="store_true")
+    sstat = suite.add_parser("status", help="how many rollouts are done, failed, left")
+    sstat.add_argument("db")
+    sstat.add_argument("--json", action="store_true")
+    srep = suite.add_parser("report", help="curves, box plots, tables and videos")
+    srep.add_argument("db")
+    srep.add_argument("--out", required=True, help="output directory")
+    srep.add_argument("--no-videos", action="store_true", help="skip the re-simulated videos")
+    srep.add_argument("--ompl", help="also write OMPL's benchmark log (Planner Arena)")
+    sexp = suite.add_parser("export", help="export the rollouts as CSV or Parquet")
+    sexp.add_argument("db")
+    fmt = sexp.add_mutually_exclusive_group(required=True)
+    fmt.add_argument("--csv")
+    fmt.add_argument("--parquet")
+
     scen = sub.add_parser("scenarios", help="list or show scenarios").add_subparsers(
         dest="action", required=True
     )
@@ -211,6 +239,91 @@ def _gap(args: argparse.Namespace) -> None:
         print(format_gap(rows))
 
 
+def _existing_db(path: str):
+    from pathlib import Path
+
+    from wf_mujoco.evaluation.store import ResultStore
+
+    if not Path(path).is_file():
+        raise WfError(f"{path}: no results database here; run `wf-mujoco suite run` first")
+    return ResultStore(path)
+
+
+def _suite_list(args: argparse.Namespace) -> None:
+    from wf_mujoco.evaluation.spec import load_suite, suite_names
+
+    for name in suite_names():
+        spec = load_suite(name)
+        print(
+            f"{name:<8} {spec.total:>6} rollouts in {len(spec.cells()):>4} cells  "
+            f"{' '.join(spec.description.split())[:70]}"
+        )
+
+
+def _suite_show(args: argparse.Namespace) -> None:
+    from wf_mujoco.evaluation.spec import suite_text
+
+    print(suite_text(args.name)[0], end="")
+
+
+def _suite_run(args: argparse.Namespace) -> None:
+    import os
+
+    from wf_mujoco.evaluation.runner import run_suite
+    from wf_mujoco.evaluation.spec import load_suite
+
+    spec = load_suite(args.suite)
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    if workers < 1:
+        raise WfError("--workers must be at least 1")
+    stats = run_suite(
+        spec,
+        args.db,
+        workers=workers,
+        scheduler=args.scheduler,
+        dask_local=args.dask_local,
+        progress=not args.no_progress,
+    )
+    share = stats.storage_seconds / stats.seconds if stats.seconds else 0.0
+    print(
+        f"{spec.name}: {stats.written} rollouts in {stats.seconds:.1f} s "
+        f"(storage {100 * share:.1f} %) into {args.db}"
+    )
+    if stats.interrupted:
+        print("interrupted: what finished is kept; run the same command again to resume")
+        raise KeyboardInterrupt
+
+
+def _suite_status(args: argparse.Namespace) -> None:
+    with _existing_db(args.db) as store:
+        status = store.status()
+    if args.json:
+        print(json.dumps(status))
+    else:
+        print(
+            f"{status['suite']}: {status['done']}/{status['total']} done, "
+            f"{status['failed']} not ok, {status['left']} left  {status.get('by_status', '')}"
+        )
+
+
+def _suite_report(args: argparse.Namespace) -> None:
+    from wf_mujoco.evaluation.reporting import report_suite
+
+    with _existing_db(args.db) as store:
+        files = report_suite(store, args.out, videos=not args.no_videos, ompl=args.ompl)
+    for kind, path in files.items():
+        print(f"{kind}: {path}")
+
+
+def _suite_export(args: argparse.Namespace) -> None:
+    with _existing_db(args.db) as store:
+        if args.csv:
+            store.export_csv(args.csv)
+        else:
+            store.export_parquet(args.parquet)
+    print(f"wrote {args.csv or args.parquet}")
+
+
 def _scenarios_list(args: argparse.Namespace) -> None:
     from wf_mujoco import scenarios
 
@@ -263,6 +376,12 @@ def main(argv: list[str] | None = None) -> int:
         ("rollout", None): lambda a: _rollout(a, video=a.video),
         ("render", None): _render,
         ("gap", None): _gap,
+        ("suite", "list"): _suite_list,
+        ("suite", "show"): _suite_show,
+        ("suite", "run"): _suite_run,
+        ("suite", "status"): _suite_status,
+        ("suite", "report"): _suite_report,
+        ("suite", "export"): _suite_export,
         ("scenarios", "list"): _scenarios_list,
         ("scenarios", "show"): _scenarios_show,
         ("systems", "list"): _systems_list,

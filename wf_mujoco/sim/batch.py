@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import math
+import time
 from collections import deque
 from collections.abc import Sequence
 from typing import Any
@@ -183,12 +184,15 @@ def execute_batch(
     horizon: float | None = None,
     prior_cov: np.ndarray | None = None,
     info: Sequence[dict[str, Any]] | None = None,
+    wall_limit: float | None = None,
 ) -> list[Rollout]:
     """Run ``plan`` with ``filt`` in every world; one Rollout per world, as :func:`execute`.
 
     The plan and the filter see all B worlds each period (finished worlds keep their
-    last values and are no longer stepped).
+    last values and are no longer stepped). ``wall_limit`` [s of wall time] stops the
+    worlds still running with status ``time-limit``.
     """
+    deadline = None if wall_limit is None else time.perf_counter() + wall_limit
     scenario = worlds.scenario
     system = scenario.system
     horizon = horizon if horizon is not None else scenario.true_world.horizon
@@ -219,6 +223,10 @@ def execute_batch(
     for k in range(steps):
         active = np.array([e is None for e in end])
         if not active.any():
+            break
+        if deadline is not None and time.perf_counter() > deadline:
+            for i in np.flatnonzero(active):
+                stop(i, k, "time-limit", f"stopped at the wall-time limit of {wall_limit:g} s")
             break
         u = np.asarray(plan.action(eta, float(worlds.time)), dtype=float)
         bad = active & ~np.isfinite(u).all(axis=1)

@@ -17,7 +17,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-STATUSES = ("goal", "collision", "timeout", "diverged")
+STATUSES = ("goal", "collision", "timeout", "diverged", "time-limit")
 
 
 class World(Protocol):
@@ -46,7 +46,8 @@ class Rollout:
         estimates: ``(T + 1, n)`` information states η (filter means).
         observations: ``(T + 1, p)`` observations y (NaN for a dropped reading).
         actions: ``(T, m)`` actions applied.
-        status: one of ``goal``, ``collision``, ``timeout``, ``diverged``.
+        status: one of ``goal``, ``collision``, ``timeout`` (the horizon), ``diverged``,
+            ``time-limit`` (stopped at a wall-time limit by the batched executor).
         reason: a sentence saying why the rollout ended.
         events: ``[{"time": t, "kind": ..., "reason": ...}]``.
         info: scenario, plan, filter, seed, mismatch values and other metadata, and the

@@ -1,0 +1,113 @@
+"""Runners: the same results with 1 worker, 2 workers and Dask; resume after SIGKILL."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pytest
+
+from wf_mujoco.errors import ConfigError
+from wf_mujoco.evaluation.runner import plan_tasks, rows_equal, run_suite
+from wf_mujoco.evaluation.spec import load_suite_text
+from wf_mujoco.evaluation.store import ResultStore
+
+SUITE = """\
+name = "tiny"
+seed = 5
+rollouts = 3
+batch = 2
+horizon = {horizon}
+keep_trajectories = "failed"
+scenarios = ["bug-trap", "open-field"]
+filters = ["auto"]
+
+[[plans]]
+name = "tracker"
+
+[[sweeps]]
+mismatch = "initial_state_error"
+distribution = "normal"
+magnitudes = [0.0, 0.3]
+"""
+
+
+def spec(horizon=2.0):
+    return load_suite_text(SUITE.format(horizon=horizon), origin="tiny.toml")
+
+
+def test_same_results_with_one_worker_two_workers_and_dask(tmp_path):
+    s = spec()
+    stats = run_suite(s, tmp_path / "w1.db", workers=1, progress=False)
+    assert stats.written == s.total == 12
+    run_suite(s, tmp_path / "w2.db", workers=2, progress=False)
+    run_suite(s, tmp_path / "dask.db", dask_local=2, progress=False)
+    with (
+        ResultStore(tmp_path / "w1.db") as a,
+        ResultStore(tmp_path / "w2.db") as b,
+        ResultStore(tmp_path / "dask.db") as c,
+    ):
+        rows = a.rows()
+        assert len(rows) == 12
+        assert rows_equal(rows, b.rows()) and rows_equal(rows, c.rows())
+        assert a.status()["left"] == 0
+    failed = [r for r in rows if r["status"] != "ok"]
+    assert all(r["trajectory"] and os.path.exists(r["trajectory"]) for r in failed)
+
+
+def test_rerun_skips_finished_and_a_different_spec_is_refused(tmp_path):
+    db = tmp_path / "r.db"
+    run_suite(spec(), db, progress=False)
+    again = run_suite(spec(), db, progress=False)
+    assert again.written == 0
+    with pytest.raises(ConfigError, match="different spec"):
+        run_suite(spec(horizon=3.0), db, progress=False)
+
+
+def test_tasks_cover_what_is_left():
+    s = spec()
+    done = {(s.cells()[0].key, 0), (s.cells()[0].key, 2)}
+    tasks = plan_tasks(s, done)
+    assert sum(len(t.indices) for t in tasks) == s.total - 2
+    assert tasks[0].cell == 0 and tasks[0].indices == (1,)
+
+
+def _count(db) -> int:
+    try:
+        with sqlite3.connect(db, timeout=5) as conn:
+            return conn.execute("SELECT COUNT(*) FROM rollouts").fetchone()[0]
+    except sqlite3.Error:
+        return 0
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+def test_a_killed_run_resumes_with_every_rollout_exactly_once(tmp_path, sig):
+    path = tmp_path / "tiny.toml"
+    path.write_text(SUITE.format(horizon=6.0).replace("batch = 2", "batch = 1"))
+    db = tmp_path / "k.db"
+    cmd = [sys.executable, "-m", "wf_mujoco.cli", "suite", "run", str(path), "--db", str(db)]
+    cmd += ["--workers", "1", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while _count(db) < 3 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    os.kill(proc.pid, sig)
+    out, _ = proc.communicate(timeout=60)
+    kept = _count(db)
+    assert 3 <= kept < 12
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130 and b"resume" in out
+    subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+    with ResultStore(db) as store:
+        rows = store.rows()
+        assert len(rows) == 12 and len({(r["cell"], r["index"]) for r in rows}) == 12
+        assert store.status()["left"] == 0
+    reference = tmp_path / "ref.db"
+    run_suite(load_suite_text(path.read_text(), origin=str(path)), reference, progress=False)
+    with ResultStore(reference) as ref:
+        assert rows_equal(rows, ref.rows())

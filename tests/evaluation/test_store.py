@@ -1,0 +1,331 @@
+"""The results store: round trip, resume, status, export, concurrent and killed writers."""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import importlib.util
+import json
+import math
+import multiprocessing
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import wf_mujoco
+from wf_mujoco.errors import ConfigError
+from wf_mujoco.evaluation.records import CELL_KEYS, METRICS, ROW_KEYS, STATUSES, cell_key
+from wf_mujoco.evaluation.store import ResultStore
+
+HASH = "3f1a9c0e5b7d2468ace13579bdf02468ace13579bdf02468ace13579bdf02468"
+OTHER_HASH = "0" * 64
+
+# The child processes import this module, so they run the same store as the test does.
+PACKAGE_ROOT = str(Path(wf_mujoco.__file__).resolve().parents[1])
+
+WORKER_SOURCE = '''
+"""Writers run in child processes by test_store.py."""
+
+import itertools
+
+from wf_mujoco.evaluation.records import ROW_KEYS
+from wf_mujoco.evaluation.store import ResultStore
+
+
+def row(cell, index):
+    r = dict.fromkeys(ROW_KEYS, 0.5)
+    r.update(cell=cell, scenario="s", plan="p", filter="f", mismatch="m", distribution="d")
+    r.update(index=index, seed=index, status="ok", outcome="goal", reason="", steps=1)
+    r.update(mismatch_values={"mass_scale": 1.0}, trajectory=None)
+    return r
+
+
+def write_each(path, cell, count):
+    with ResultStore(path) as store:
+        store.open_suite("smoke", "", "0123456789abcdef", expected_total=2 * count)
+        for i in range(count):
+            store.write([row(cell, i)])
+
+
+def write_forever(path, cell):
+    with ResultStore(path) as store:
+        for i in itertools.count():
+            store.write([row(cell, i)])
+'''
+
+
+def make_row(index: int = 0, *, magnitude: float = 0.2, status: str = "ok", **values) -> dict:
+    """A row of cell open-field|tracker|perfect|mass_scale|uniform|<magnitude>."""
+    cell = dict(
+        scenario="open-field",
+        plan="tracker",
+        filter="perfect",
+        mismatch="mass_scale",
+        distribution="uniform",
+        magnitude=magnitude,
+    )
+    row = {
+        "cell": cell_key(cell),
+        **cell,
+        "index": index,
+        "seed": 1000 + index,
+        "status": status,
+        "outcome": "goal" if status == "ok" else "timeout",
+        "reason": "" if status == "ok" else "horizon reached",
+        "steps": 120,
+        "wall_time": 0.25,
+        "mismatch_values": {"mass_scale": 1.0 + 0.01 * index, "friction": 0.8},
+        "trajectory": None,
+        **{m: float(index) for m in METRICS},
+    }
+    row.update(values)
+    return row
+
+
+@pytest.fixture
+def store(tmp_path):
+    with ResultStore(tmp_path / "results.db") as s:
+        s.open_suite("smoke", "name = 'smoke'\n", HASH, expected_total=10)
+        yield s
+
+
+@pytest.fixture
+def worker(tmp_path, monkeypatch):
+    """The writer module, importable here and in spawned children (they inherit sys.path)."""
+    folder = tmp_path / "worker"
+    folder.mkdir()
+    (folder / "_store_worker.py").write_text(WORKER_SOURCE)
+    monkeypatch.syspath_prepend(str(folder))
+    monkeypatch.syspath_prepend(PACKAGE_ROOT)
+    importlib.invalidate_caches()
+    yield importlib.import_module("_store_worker")
+    sys.modules.pop("_store_worker", None)
+
+
+def same(a: dict, b: dict) -> bool:
+    """Rows equal, NaN equal to NaN."""
+    assert a.keys() == b.keys()
+    for k in a:
+        x, y = a[k], b[k]
+        if isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y):
+            continue
+        if x != y:
+            return False
+    return True
+
+
+def test_round_trip_keeps_nan_metrics_and_mismatch_values(store):
+    written = [
+        make_row(0, time_to_goal=math.nan, nees=math.nan, trajectory="traj/0.npz"),
+        make_row(1, status="failed", tracking_error=math.nan),
+        make_row(2, magnitude=math.nan, mismatch="none", mismatch_values={}),
+    ]
+    assert store.write(written) == 3
+    read = store.rows()
+    assert [list(r) for r in read] == [list(ROW_KEYS)] * 3
+    by_index = {(r["cell"], r["index"]): r for r in read}
+    for row in written:
+        back = by_index[row["cell"], row["index"]]
+        assert same(back, row), (back, row)
+    assert math.isnan(by_index[written[0]["cell"], 0]["time_to_goal"])
+    assert by_index[written[0]["cell"], 0]["mismatch_values"] == {
+        "mass_scale": 1.0,
+        "friction": 0.8,
+    }
+    assert isinstance(by_index[written[0]["cell"], 0]["index"], int)
+
+
+def test_rows_are_ordered_and_filtered_on_cell_keys(store):
+    store.write([make_row(i, magnitude=m) for m in (0.4, 0.2) for i in (2, 0, 1)])
+    read = store.rows()
+    assert [(r["cell"], r["index"]) for r in read] == sorted((r["cell"], r["index"]) for r in read)
+    assert [r["index"] for r in store.rows(magnitude=0.2)] == [0, 1, 2]
+    assert {r["magnitude"] for r in store.rows(plan="tracker", magnitude=0.4)} == {0.4}
+    assert store.rows(plan="nonexistent") == []
+    with pytest.raises(ConfigError, match="unknown key 'seed'"):
+        store.rows(seed=3)
+
+
+def test_duplicate_cell_index_is_stored_once_first_write_wins(store):
+    assert store.write([make_row(0, steps=1)]) == 1
+    assert store.write([make_row(0, steps=2), make_row(1)]) == 1
+    assert store.write([make_row(1, steps=3)]) == 0
+    rows = store.rows()
+    assert [(r["index"], r["steps"]) for r in rows] == [(0, 1), (1, 120)]
+    assert store.done() == {(rows[0]["cell"], 0), (rows[0]["cell"], 1)}
+
+
+def test_rows_with_missing_or_unknown_keys_or_bad_status_are_refused(store):
+    missing = make_row(0)
+    del missing["nees"]
+    with pytest.raises(ConfigError, match="'nees'"):
+        store.write([missing])
+    with pytest.raises(ConfigError, match="unknown key 'color'"):
+        store.write([make_row(0, color="red")])
+    with pytest.raises(ConfigError, match="status 'crashed'"):
+        store.write([make_row(0, status="crashed")])
+    # a batch with one bad row stores none of its rows
+    with pytest.raises(ConfigError):
+        store.write([make_row(1), make_row(2, status="crashed")])
+    assert store.rows() == []
+
+
+def test_another_spec_is_refused_with_the_fix(tmp_path, store):
+    with pytest.raises(ConfigError) as info:
+        store.open_suite("other", "name = 'other'\n", OTHER_HASH, expected_total=3)
+    assert str(info.value) == (
+        f"{tmp_path / 'results.db'} holds results of suite 'smoke' (spec {HASH[:12]}); "
+        "a different spec cannot be added: use another --db file or delete it"
+    )
+
+
+def test_resume_with_the_same_spec_keeps_rows(tmp_path, store):
+    store.write([make_row(0), make_row(1)])
+    store.close()
+    with ResultStore(tmp_path / "results.db") as again:
+        again.open_suite("smoke", "name = 'smoke'\n", HASH, expected_total=10)
+        assert [r["index"] for r in again.rows()] == [0, 1]
+        assert again.done() == {(make_row()["cell"], 0), (make_row()["cell"], 1)}
+
+
+def test_status_counts(store):
+    statuses = ["ok", "ok", "failed", "diverged", "error", "ok"]
+    store.write([make_row(i, status=s) for i, s in enumerate(statuses)])
+    status = store.status()
+    assert status["suite"] == "smoke"
+    assert (status["total"], status["done"], status["failed"], status["left"]) == (10, 6, 3, 4)
+    assert status["by_status"] == {"ok": 3, "failed": 1, "diverged": 1, "error": 1}
+    assert set(status["by_status"]) == set(STATUSES)
+
+
+def test_suite_info_records_spec_versions_and_machine(store):
+    info = store.suite_info()
+    assert (info["name"], info["spec_text"], info["spec_hash"]) == (
+        "smoke",
+        "name = 'smoke'\n",
+        HASH,
+    )
+    assert set(info["versions"]) == {"wf_mujoco", "mujoco", "numpy", "scipy", "casadi", "filterpy"}
+    assert info["versions"]["wf_mujoco"] is not None
+    assert {"platform", "python", "cpu_count", "hostname"} <= set(info["machine"])
+    assert info["created"]
+
+
+def test_the_database_is_in_wal_mode(tmp_path, store):
+    conn = sqlite3.connect(tmp_path / "results.db")
+    try:
+        assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    finally:
+        conn.close()
+
+
+def test_export_csv_has_the_row_keys_header(tmp_path, store):
+    store.write([make_row(0, nees=math.nan), make_row(1)])
+    store.export_csv(tmp_path / "results.csv")
+    with open(tmp_path / "results.csv", newline="") as f:
+        reader = csv.DictReader(f)
+        assert tuple(reader.fieldnames) == ROW_KEYS
+        read = list(reader)
+    assert [int(r["index"]) for r in read] == [0, 1]
+    assert json.loads(read[1]["mismatch_values"]) == make_row(1)["mismatch_values"]
+    assert math.isnan(float(read[0]["nees"]))
+    assert float(read[1]["path_length"]) == 1.0
+    assert read[0]["trajectory"] == ""
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("pyarrow") is None, reason="parquet export needs pyarrow"
+)
+def test_export_parquet_has_the_row_keys_columns(tmp_path, store):
+    import pyarrow.parquet as pq
+
+    store.write([make_row(0, nees=math.nan), make_row(1)])
+    store.export_parquet(tmp_path / "results.parquet")
+    table = pq.read_table(tmp_path / "results.parquet")
+    assert tuple(table.column_names) == ROW_KEYS
+    read = table.to_pylist()
+    assert [r["index"] for r in read] == [0, 1]
+    assert json.loads(read[0]["mismatch_values"]) == make_row(0)["mismatch_values"]
+    assert math.isnan(read[0]["nees"])
+
+
+def test_export_parquet_without_pyarrow_says_how_to_install(store, monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "pyarrow", None)
+    with pytest.raises(ConfigError, match=r"pip install 'wf_mujoco\[parquet\]'"):
+        store.export_parquet(tmp_path / "results.parquet")
+
+
+def test_a_file_that_is_not_a_database_is_refused(tmp_path):
+    path = tmp_path / "notes.db"
+    path.write_text("these are my notes, not a database\n" * 10)
+    with pytest.raises(ConfigError, match=r"notes\.db is not a results database"):
+        ResultStore(path)
+    other = tmp_path / "other.db"
+    conn = sqlite3.connect(other)
+    conn.execute("CREATE TABLE measurements (x REAL)")
+    conn.commit()
+    conn.close()
+    with pytest.raises(ConfigError, match=r"other\.db is not a results database"):
+        ResultStore(other)
+
+
+def test_processes_writing_disjoint_rows_concurrently_store_all(tmp_path, worker):
+    # both create the file and open the suite too, at the same time
+    path = str(tmp_path / "results.db")
+    spawn = multiprocessing.get_context("spawn")
+    procs = [spawn.Process(target=worker.write_each, args=(path, c, 200)) for c in "ab"]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(timeout=120)
+    assert [p.exitcode for p in procs] == [0, 0]
+    with ResultStore(path) as store:
+        assert store.done() == {(c, i) for c in "ab" for i in range(200)}
+        assert store.status()["left"] == 0
+        assert store.suite_info()["spec_hash"] == "0123456789abcdef"
+
+
+def test_a_killed_writer_leaves_a_consistent_prefix(tmp_path, worker):
+    path = tmp_path / "results.db"
+    with ResultStore(path) as store:
+        store.open_suite("smoke", "", HASH, expected_total=10**9)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path / "worker"), PACKAGE_ROOT])}
+    code = f"import _store_worker; _store_worker.write_forever({str(path)!r}, 'a')"
+    child = subprocess.Popen([sys.executable, "-c", code], env=env)
+    try:
+        poll = sqlite3.connect(path, timeout=30)
+        try:
+            deadline = time.monotonic() + 60
+            while poll.execute("SELECT COUNT(*) FROM rollouts").fetchone()[0] < 300:
+                assert child.poll() is None, "the writer exited on its own"
+                assert time.monotonic() < deadline, "the writer wrote too slowly"
+                time.sleep(0.01)
+        finally:
+            poll.close()
+        os.kill(child.pid, signal.SIGKILL)
+    finally:
+        child.kill()
+        child.wait(timeout=30)
+    assert child.returncode == -signal.SIGKILL
+    with ResultStore(path) as store:
+        indices = [r["index"] for r in store.rows()]
+        assert len(indices) >= 300
+        assert indices == list(range(len(indices)))
+        assert store.status()["done"] == len(indices)
+    conn = sqlite3.connect(path)
+    try:
+        assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    finally:
+        conn.close()
+
+
+def test_cell_keys_are_columns(store):
+    store.write([make_row(0)])
+    (row,) = store.rows()
+    assert {k: row[k] for k in CELL_KEYS} == {k: make_row(0)[k] for k in CELL_KEYS}

@@ -1,0 +1,63 @@
+"""Per-rollout metrics of a suite (the :data:`~wf_mujoco.evaluation.records.METRICS`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from wf_mujoco.sim.executor import Rollout
+
+
+def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Euclidean distance ``(T,)`` of points ``(T, 2)`` to the polyline ``path`` ``(K, 2)``."""
+    path = np.asarray(path, dtype=float)
+    if len(path) == 1:
+        return np.linalg.norm(points - path[0], axis=1)
+    a, d = path[:-1], np.diff(path, axis=0)
+    L2 = (d * d).sum(axis=1)
+    safe = np.where(L2 > 0, L2, 1.0)
+    t = np.clip(((points[:, None] - a[None]) * d[None]).sum(-1) / safe, 0.0, 1.0)
+    t = np.where(L2[None] > 0, t, 0.0)
+    closest = a[None] + t[..., None] * d[None]
+    return np.linalg.norm(points[:, None] - closest, axis=-1).min(axis=1)
+
+
+def rollout_metrics(rollout: Rollout, scenario, reference: np.ndarray | None) -> dict:
+    """Every metric of one rollout (NaN where one does not apply).
+
+    Args:
+        rollout: the record.
+        scenario: its Scenario.
+        reference: ``(K, 2)`` positions of the plan's reference path, or None.
+    """
+    base = rollout.metrics(scenario)
+    system = scenario.system
+    ix, iy = system.config_indices[:2]
+    finite = np.isfinite(rollout.states).all(axis=1)
+    xy = rollout.states[finite][:, [ix, iy]]
+    tracking = (
+        float(distance_to_polyline(xy, reference).mean())
+        if reference is not None and len(xy)
+        else math.nan
+    )
+    return {
+        "success": float(rollout.success),
+        "collided": float(rollout.collided),
+        "time_to_goal": float(rollout.times[-1]) if rollout.success else math.nan,
+        "final_error": base["final_error"],
+        "path_length": base["path_length"],
+        "control_effort": base["control_effort"],
+        "tracking_error": tracking,
+        "constraint_violations": float(rollout.info.get("constraint_violations", math.nan)),
+        "estimation_error": base["estimation_error"],
+        "nees": float(rollout.info.get("nees", math.nan)),
+    }
+
+
+def suite_status(rollout: Rollout) -> str:
+    """The store's status of a rollout: ok, failed (collision, time-out), diverged, or error
+    (stopped at the wall-time limit)."""
+    if rollout.success:
+        return "ok"
+    return {"diverged": "diverged", "time-limit": "error"}.get(rollout.status, "failed")

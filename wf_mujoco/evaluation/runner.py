@@ -1,0 +1,291 @@
+"""Running a suite: tasks of batched worlds, on local processes or a Dask cluster.
+
+A task is up to ``spec.batch`` rollouts of one cell, run together in one
+:class:`~wf_mujoco.sim.batch.BatchedWorlds`. Workers return rows; the parent writes each
+task's rows to the :class:`~wf_mujoco.evaluation.store.ResultStore` in one transaction
+as it finishes. A rerun on the same database skips the rollouts already stored, so an
+interrupted or killed run resumes without losing or repeating any. Every rollout's
+world seed comes from (suite seed, cell, index): the results are the same with one
+worker, several, or Dask.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from wf_mujoco import scenarios
+from wf_mujoco.evaluation.metrics import rollout_metrics, suite_status
+from wf_mujoco.evaluation.records import ROW_KEYS
+from wf_mujoco.evaluation.spec import SuiteSpec, load_suite_text
+
+
+@dataclass(frozen=True)
+class Task:
+    """Rollouts ``indices`` of cell number ``cell`` of the suite."""
+
+    cell: int
+    indices: tuple[int, ...]
+
+
+def plan_tasks(spec: SuiteSpec, done: set[tuple[str, int]]) -> list[Task]:
+    """The tasks of every rollout not yet in ``done`` (``(cell key, index)`` pairs)."""
+    tasks = []
+    for c, cell in enumerate(spec.cells()):
+        left = [i for i in range(spec.rollouts) if (cell.key, i) not in done]
+        for start in range(0, len(left), spec.batch):
+            tasks.append(Task(c, tuple(left[start : start + spec.batch])))
+    return tasks
+
+
+@lru_cache(maxsize=8)
+def _spec(text: str, origin: str) -> SuiteSpec:
+    return load_suite_text(text, origin=origin)
+
+
+@lru_cache(maxsize=64)
+def _plan(scenario: str, name: str, params: str):
+    from wf_mujoco.feedback import make_plan
+
+    return make_plan(name, scenarios.load(scenario), **json.loads(params))
+
+
+def run_task(text: str, origin: str, task: Task, trajectories: str | None = None) -> list[dict]:
+    """Run one task and return its rows (one per rollout); never raises for a rollout.
+
+    Args:
+        text, origin: the suite's TOML text and where it came from (workers re-parse it).
+        task: the cell and rollout indices.
+        trajectories: directory for ``.npz`` records (per ``keep_trajectories``), or None.
+    """
+    from wf_mujoco.sensing import make_filter
+    from wf_mujoco.sim.batch import BatchedWorlds, execute_batch
+    from wf_mujoco.sim.run import planned_path
+
+    spec = _spec(text, origin)
+    cell = spec.cells()[task.cell]
+    seeds = [spec.seed_of(cell, i) for i in task.indices]
+    base = {
+        "cell": cell.key,
+        **cell.fields,
+        "trajectory": None,
+    }
+    t0 = time.perf_counter()
+    try:
+        sc = scenarios.load(cell.scenario)
+        plan = _plan(
+            cell.scenario, cell.plan_entry.name, json.dumps(cell.plan_entry.params, sort_keys=True)
+        )
+        worlds = BatchedWorlds(sc, seeds, mismatch=cell.spec, nthread=1)
+        rollouts = execute_batch(
+            worlds,
+            plan,
+            make_filter(cell.filter, worlds),
+            horizon=spec.horizon,
+            wall_limit=spec.time_limit,
+            info=[
+                {"suite": spec.name, "cell": cell.key, "index": i, "seed": s}
+                for i, s in zip(task.indices, seeds, strict=True)
+            ],
+        )
+    except Exception as exc:  # a cell that cannot even start: every rollout is an error
+        reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:500]
+        wall = (time.perf_counter() - t0) / len(task.indices)
+        return [
+            _error_row(base, i, s, reason, wall) for i, s in zip(task.indices, seeds, strict=True)
+        ]
+    wall = (time.perf_counter() - t0) / len(task.indices)
+    reference = planned_path(plan)
+    rows = []
+    for i, seed, r, sample in zip(task.indices, seeds, rollouts, worlds.samples, strict=True):
+        status = suite_status(r)
+        row = base | {
+            "index": i,
+            "seed": seed,
+            "status": status,
+            "outcome": r.status,
+            "reason": r.reason,
+            "steps": r.steps,
+            "wall_time": wall,
+            "mismatch_values": sample.to_dict(),
+        }
+        row |= rollout_metrics(r, sc, reference)
+        keep = spec.keep_trajectories
+        if trajectories and (keep == "all" or (keep == "failed" and status != "ok")):
+            r.info["mismatch_values"] = sample.to_dict()
+            row["trajectory"] = str(r.save(Path(trajectories) / f"c{task.cell:04d}_i{i:04d}.npz"))
+        rows.append(row)
+    return rows
+
+
+def _error_row(base: dict, index: int, seed: int, reason: str, wall: float) -> dict:
+    from wf_mujoco.evaluation.records import METRICS
+
+    return (
+        base
+        | {
+            "index": index,
+            "seed": seed,
+            "status": "error",
+            "outcome": "error",
+            "reason": reason,
+            "steps": 0,
+            "wall_time": wall,
+            "mismatch_values": {},
+        }
+        | dict.fromkeys(METRICS, float("nan"))
+    )
+
+
+@dataclass
+class RunStats:
+    """What a run did: rollouts written, seconds in total and in storage."""
+
+    written: int = 0
+    seconds: float = 0.0
+    storage_seconds: float = 0.0
+    interrupted: bool = False
+
+
+def run_suite(
+    spec: SuiteSpec,
+    db: str | Path,
+    *,
+    workers: int = 1,
+    scheduler: str | None = None,
+    dask_local: int | None = None,
+    progress: bool = True,
+) -> RunStats:
+    """Run every rollout of ``spec`` not yet in the database ``db``; resume-safe.
+
+    Args:
+        spec: the suite.
+        db: the SQLite results file (created if absent; a different suite is refused).
+        workers: local worker processes (1: run in this process).
+        scheduler: address of a running Dask scheduler (``tcp://host:8786``).
+        dask_local: start a Dask LocalCluster with this many worker processes.
+        progress: show a progress bar with rate and ETA.
+
+    Ctrl-C stops cleanly: what finished is kept, the rest is redone by the next run.
+    """
+    from tqdm import tqdm
+
+    from wf_mujoco.evaluation.store import ResultStore
+
+    t0 = time.perf_counter()
+    stats = RunStats()
+    db = Path(db)
+    traj_dir = None if spec.keep_trajectories == "none" else str(db.with_suffix(".trajectories"))
+    with ResultStore(db) as store:
+        store.open_suite(spec.name, spec.text, spec.hash, expected_total=spec.total)
+        tasks = plan_tasks(spec, store.done())
+        todo = sum(len(t.indices) for t in tasks)
+        bar = tqdm(total=todo, desc=spec.name, unit="rollout", disable=not progress, smoothing=0.1)
+        results = _results(spec, tasks, traj_dir, workers, scheduler, dask_local)
+        try:
+            for rows in results:
+                ts = time.perf_counter()
+                store.write(rows)
+                stats.storage_seconds += time.perf_counter() - ts
+                stats.written += len(rows)
+                bar.update(len(rows))
+        except KeyboardInterrupt:
+            stats.interrupted = True
+        finally:
+            results.close()
+            bar.close()
+    stats.seconds = time.perf_counter() - t0
+    return stats
+
+
+def _results(
+    spec: SuiteSpec,
+    tasks: list[Task],
+    traj_dir: str | None,
+    workers: int,
+    scheduler: str | None,
+    dask_local: int | None,
+) -> Iterator[list[dict]]:
+    """Rows of each task as it completes, from the chosen backend."""
+    call = (spec.text, spec.source)
+    if scheduler or dask_local:
+        yield from _dask(call, tasks, traj_dir, scheduler, dask_local)
+    elif workers <= 1:
+        for task in tasks:
+            yield run_task(*call, task, traj_dir)
+    else:
+        yield from _pool(call, tasks, traj_dir, workers)
+
+
+def _pool(call, tasks, traj_dir, workers) -> Iterator[list[dict]]:
+    import multiprocessing
+
+    # spawn: MuJoCo's and numpy's thread pools do not survive fork safely.
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    pending: set[Future] = set()
+    queue = iter(tasks)
+    try:
+        _fill(pending, queue, lambda t: pool.submit(run_task, *call, t, traj_dir), 2 * workers)
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            _fill(pending, queue, lambda t: pool.submit(run_task, *call, t, traj_dir), 2 * workers)
+            for future in finished:
+                yield future.result()
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _fill(pending: set, queue: Iterator[Task], submit: Callable[[Task], Future], size: int) -> None:
+    """Keep ``size`` tasks in flight, so an interrupt loses little."""
+    while len(pending) < size:
+        task = next(queue, None)
+        if task is None:
+            return
+        pending.add(submit(task))
+
+
+def _dask(call, tasks, traj_dir, scheduler, dask_local) -> Iterator[list[dict]]:
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=int(dask_local), threads_per_worker=1, processes=True)
+        client = Client(cluster)
+    try:
+        futures = [client.submit(run_task, *call, t, traj_dir, pure=False) for t in tasks]
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def rows_equal(a: Iterable[dict], b: Iterable[dict], *, ignore=("wall_time", "trajectory")) -> bool:
+    """Whether two sets of rows hold the same results (NaN equal to NaN)."""
+
+    def key(rows):
+        return sorted(((r["cell"], r["index"]), r) for r in rows)
+
+    for (ka, ra), (kb, rb) in zip(key(a), key(b), strict=True):
+        if ka != kb:
+            return False
+        for k in ROW_KEYS:
+            if k in ignore:
+                continue
+            va, vb = ra[k], rb[k]
+            if isinstance(va, float) and isinstance(vb, float) and np.isnan(va) and np.isnan(vb):
+                continue
+            if va != vb:
+                return False
+    return True

@@ -1,0 +1,417 @@
+"""Suite specs (TOML): scenarios × plans × filters × mismatch sweeps × N rollouts.
+
+The format, with every key::
+
+    name = "quick"
+    description = "..."
+    seed = 0                      # the suite seed; rollout seeds derive from it
+    rollouts = 8                  # N per cell
+    horizon = 30.0                # s; optional, each scenario's own by default
+    batch = 8                     # worlds run together in one mujoco.batch (a task)
+    time_limit = 300.0            # s of wall time per task before it is stopped
+    keep_trajectories = "failed"  # none | failed | all: .npz files beside the db
+    scenarios = ["bug-trap", "open-field"]
+    filters = ["auto"]            # names, or "auto": kalman where it applies, else perfect
+
+    [[plans]]                     # any number
+    name = "tracker"
+    label = "tracker"             # optional; how reports call it
+    params = {}                   # optional; passed to the plan's constructor
+
+    [[sweeps]]                    # any number; none means one nominal cell
+    mismatch = "mass_scale"
+    distribution = "uniform"      # fixed | uniform | normal
+    magnitudes = [0.0, 0.2, 0.4]  # ε
+
+    [background]                  # optional mismatch in every cell (KEY = "dist:ε" or value)
+    sensor_noise_scale = 1.0
+
+Each cell is (scenario, plan, filter, sweep mismatch, distribution, ε); a sweep skips the
+scenarios whose robot it cannot act on (thrusters on a car, wheels on the lander). Its
+rollout i runs in a world seeded by (suite seed, cell, i), so results do not depend on
+how the rollouts are spread over workers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wf_mujoco import scenarios as scenario_lib
+from wf_mujoco.errors import ConfigError, UnknownNameError
+from wf_mujoco.evaluation.records import cell_key
+from wf_mujoco.feedback.registry import PD_SYSTEMS, PURSUIT_SYSTEMS, plan_names
+from wf_mujoco.scenarios.toml_tools import (
+    TomlSource,
+    as_float,
+    as_str,
+    as_table,
+    check_keys,
+    require,
+)
+from wf_mujoco.sensing import filter_names
+from wf_mujoco.sensing.kalman import LINEAR_SYSTEMS
+from wf_mujoco.sim.mismatch import DISTRIBUTIONS, MISMATCH_KINDS, MismatchSpec
+
+TOP_KEYS = [
+    "name",
+    "description",
+    "seed",
+    "rollouts",
+    "horizon",
+    "batch",
+    "time_limit",
+    "keep_trajectories",
+    "scenarios",
+    "filters",
+    "plans",
+    "sweeps",
+    "background",
+]
+KEEP = ("none", "failed", "all")
+
+
+@dataclass(frozen=True)
+class PlanEntry:
+    """A plan of the suite: registry name, constructor parameters, report label."""
+
+    name: str
+    params: dict[str, Any] = field(default_factory=dict)
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A mismatch swept over magnitudes ε with one distribution."""
+
+    mismatch: str
+    distribution: str
+    magnitudes: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell of the grid: what is run, N times.
+
+    Attributes:
+        scenario, plan (label), filter: names.
+        plan_entry: the plan's registry name and parameters.
+        mismatch, distribution, magnitude: the sweep (``none``, ``fixed``, 0 if none).
+        spec: the whole mismatch of the cell (background plus the sweep).
+    """
+
+    scenario: str
+    plan: str
+    filter: str
+    mismatch: str
+    distribution: str
+    magnitude: float
+    plan_entry: PlanEntry
+    spec: MismatchSpec
+
+    @property
+    def fields(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "plan": self.plan,
+            "filter": self.filter,
+            "mismatch": self.mismatch,
+            "distribution": self.distribution,
+            "magnitude": self.magnitude,
+        }
+
+    @property
+    def key(self) -> str:
+        return cell_key(self.fields)
+
+
+@dataclass(frozen=True)
+class SuiteSpec:
+    """A validated suite; see the module docstring for the file format."""
+
+    name: str
+    text: str
+    source: str
+    seed: int
+    rollouts: int
+    horizon: float | None
+    batch: int
+    time_limit: float
+    keep_trajectories: str
+    scenarios: tuple[str, ...]
+    plans: tuple[PlanEntry, ...]
+    filters: tuple[str, ...]
+    sweeps: tuple[Sweep, ...]
+    background: dict[str, Any]
+    description: str = ""
+
+    @property
+    def hash(self) -> str:
+        """SHA-256 of the spec text: a different text is a different suite."""
+        return hashlib.sha256(self.text.encode()).hexdigest()
+
+    def cells(self) -> list[Cell]:
+        """Every cell, in a fixed order; a sweep skips the systems it cannot act on."""
+        sweeps = self.sweeps or (Sweep("none", "fixed", (0.0,)),)
+        out = []
+        for sc_name, plan, filt, sweep in itertools.product(
+            self.scenarios, self.plans, self.filters, sweeps
+        ):
+            system = scenario_lib.load(sc_name).system
+            filt_name = resolve_filter(filt, system)
+            if not mismatch_applies(sweep.mismatch, system):
+                continue
+            for eps in sweep.magnitudes:
+                table = dict(self.background)
+                if sweep.mismatch != "none":
+                    table[sweep.mismatch] = f"{sweep.distribution}:{eps!r}"
+                out.append(
+                    Cell(
+                        sc_name,
+                        plan.label or plan.name,
+                        filt_name,
+                        sweep.mismatch,
+                        sweep.distribution,
+                        float(eps),
+                        plan,
+                        MismatchSpec.from_mapping(table),
+                    )
+                )
+        return out
+
+    def seed_of(self, cell: Cell, index: int) -> int:
+        """The world seed of rollout ``index`` of ``cell``: from (suite seed, cell, index)."""
+        ss = np.random.SeedSequence([self.seed, zlib.crc32(cell.key.encode()), index])
+        return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+
+    @property
+    def total(self) -> int:
+        return len(self.cells()) * self.rollouts
+
+
+def mismatch_applies(name: str, system) -> bool:
+    """Whether mismatch ``name`` acts on ``system``'s robot (thrusters, wheels, hitches)."""
+    from wf_mujoco.sim.robots import geometry_keys
+
+    if name in ("thrust_scale", "thrust_misalignment"):
+        return system.name == "lander"
+    if name != "none" and MISMATCH_KINDS[name].kind == "rebuild":
+        return name in geometry_keys(system)
+    return True
+
+
+def resolve_filter(name: str, system) -> str:
+    """``auto`` → ``kalman`` for the linear systems, ``perfect`` otherwise."""
+    if name == "auto":
+        return "kalman" if system.name in LINEAR_SYSTEMS else "perfect"
+    return name
+
+
+def load_suite_text(
+    text: str, *, origin: str = "<string>", default_name: str = "suite"
+) -> SuiteSpec:
+    """Parse and validate a suite from TOML text; errors name ``origin``, the line, the key."""
+    src = TomlSource(text, origin)
+    doc = src.parse()
+    check_keys(doc, TOP_KEYS, src, None)
+    name = as_str(doc.get("name", default_name), src, "name")
+    seed = _int(doc.get("seed", 0), src, "seed", minimum=0)
+    rollouts = _int(require(doc, "rollouts", src, None), src, "rollouts", minimum=1)
+    batch = _int(doc.get("batch", 8), src, "batch", minimum=1)
+    horizon = doc.get("horizon")
+    horizon = None if horizon is None else as_float(horizon, src, "horizon", positive=True)
+    time_limit = as_float(doc.get("time_limit", 600.0), src, "time_limit", positive=True)
+    keep = as_str(doc.get("keep_trajectories", "none"), src, "keep_trajectories")
+    if keep not in KEEP:
+        raise src.error("keep_trajectories", f"must be one of {', '.join(KEEP)}, got {keep!r}")
+
+    names = _str_list(require(doc, "scenarios", src, None), src, "scenarios")
+    known = scenario_lib.names()
+    for i, n in enumerate(names):
+        if n not in known:
+            raise UnknownNameError(
+                "scenario", n, known, source=src.where("scenarios"), key=f"scenarios.{i}"
+            )
+    filters = tuple(_str_list(doc.get("filters", ["auto"]), src, "filters"))
+    for f in filters:
+        if f != "auto" and f not in filter_names():
+            raise UnknownNameError(
+                "filter", f, [*filter_names(), "auto"], source=src.where("filters"), key="filters"
+            )
+
+    plans = _plans(doc, src)
+    sweeps = _sweeps(doc, src)
+    background = as_table(doc.get("background", {}), src, "background")
+    try:
+        MismatchSpec.from_mapping(background)
+    except ConfigError as exc:
+        raise ConfigError(exc.detail, source=src.where("background"), key=exc.key) from None
+    spec = SuiteSpec(
+        name=name,
+        text=text,
+        source=origin,
+        seed=seed,
+        rollouts=rollouts,
+        horizon=horizon,
+        batch=batch,
+        time_limit=time_limit,
+        keep_trajectories=keep,
+        scenarios=tuple(names),
+        plans=plans,
+        filters=filters,
+        sweeps=sweeps,
+        background=dict(background),
+        description=as_str(doc.get("description", ""), src, "description"),
+    )
+    _check_combinations(spec, src)
+    return spec
+
+
+def _check_combinations(spec: SuiteSpec, src: TomlSource) -> None:
+    """Every (scenario, plan, filter) must be buildable: say which is not, and why."""
+    for sc_name in spec.scenarios:
+        system = scenario_lib.load(sc_name).system
+        for i, plan in enumerate(spec.plans):
+            ok = {
+                "pure-pursuit": system.name in PURSUIT_SYSTEMS,
+                "pd": system.name in PD_SYSTEMS,
+            }.get(plan.name, True)
+            if not ok:
+                raise src.error(
+                    f"plans.{i}.name",
+                    f"plan {plan.name!r} cannot drive {sc_name!r} ({system.name}); "
+                    "use 'tracker', which picks the system's tracker",
+                )
+        for f in spec.filters:
+            if resolve_filter(f, system) == "kalman" and system.name not in LINEAR_SYSTEMS:
+                raise src.error(
+                    "filters",
+                    f"filter 'kalman' needs a linear system, not {sc_name!r} ({system.name}); "
+                    "use 'auto' or 'perfect'",
+                )
+
+
+def _plans(doc: dict, src: TomlSource) -> tuple[PlanEntry, ...]:
+    raw = require(doc, "plans", src, None)
+    if not isinstance(raw, list) or not raw:
+        raise src.error("plans", "plans must be a non-empty array of tables: [[plans]]")
+    out, labels = [], set()
+    for i, table in enumerate(raw):
+        section = f"plans.{i}"
+        table = as_table(table, src, section)
+        check_keys(table, ["name", "params", "label"], src, section)
+        name = as_str(require(table, "name", src, section), src, f"{section}.name")
+        if name not in plan_names():
+            raise UnknownNameError(
+                "plan",
+                name,
+                plan_names(),
+                source=src.where(f"{section}.name"),
+                key=f"{section}.name",
+            )
+        params = as_table(table.get("params", {}), src, f"{section}.params")
+        label = as_str(table.get("label", name), src, f"{section}.label")
+        if label in labels:
+            raise src.error(
+                f"{section}.label", f"label {label!r} is used twice; give each plan its own"
+            )
+        labels.add(label)
+        out.append(PlanEntry(name, dict(params), label))
+    return tuple(out)
+
+
+def _sweeps(doc: dict, src: TomlSource) -> tuple[Sweep, ...]:
+    raw = doc.get("sweeps", [])
+    if not isinstance(raw, list):
+        raise src.error("sweeps", "sweeps must be an array of tables: [[sweeps]]")
+    out = []
+    for i, table in enumerate(raw):
+        section = f"sweeps.{i}"
+        table = as_table(table, src, section)
+        check_keys(table, ["mismatch", "distribution", "magnitudes"], src, section)
+        name = as_str(require(table, "mismatch", src, section), src, f"{section}.mismatch")
+        if name not in MISMATCH_KINDS:
+            raise UnknownNameError(
+                "mismatch",
+                name,
+                MISMATCH_KINDS,
+                source=src.where(f"{section}.mismatch"),
+                key=f"{section}.mismatch",
+            )
+        dist = as_str(table.get("distribution", "uniform"), src, f"{section}.distribution")
+        if dist not in DISTRIBUTIONS:
+            raise src.error(
+                f"{section}.distribution",
+                f"unknown distribution {dist!r}; use {', '.join(DISTRIBUTIONS)}",
+            )
+        mags = require(table, "magnitudes", src, section)
+        if not isinstance(mags, list) or not mags:
+            raise src.error(
+                f"{section}.magnitudes", "magnitudes must be a non-empty list of ε values"
+            )
+        values = tuple(as_float(m, src, f"{section}.magnitudes") for m in mags)
+        try:
+            for eps in values:
+                MismatchSpec.from_mapping({name: f"{dist}:{eps!r}"})
+        except ConfigError as exc:
+            raise ConfigError(
+                exc.detail, source=src.where(f"{section}.magnitudes"), key=f"{section}.magnitudes"
+            ) from None
+        out.append(Sweep(name, dist, values))
+    return tuple(out)
+
+
+def _int(value: Any, src: TomlSource, key: str, *, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise src.error(key, f"must be a whole number ≥ {minimum}, got {value!r}")
+    return int(value)
+
+
+def _str_list(value: Any, src: TomlSource, key: str) -> list[str]:
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+        raise src.error(key, f"must be a non-empty list of names, got {value!r}")
+    return list(value)
+
+
+# ------------------------------------------------------------------ built-in suites
+
+
+def _library() -> Any:
+    from importlib.resources import files
+
+    return files("wf_mujoco.evaluation").joinpath("suites")
+
+
+def suite_names() -> list[str]:
+    """Names of the built-in suites."""
+    return sorted(p.name[:-5] for p in _library().iterdir() if p.name.endswith(".toml"))
+
+
+def suite_text(name_or_path: str | Path) -> tuple[str, str, str]:
+    """(TOML text, origin, default name) of a built-in suite or a suite file."""
+    text = str(name_or_path)
+    if isinstance(name_or_path, Path) or text.endswith(".toml") or "/" in text:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ConfigError(
+                "no such suite file; check the path or use a built-in suite "
+                f"({', '.join(suite_names())})",
+                source=str(path),
+            )
+        return path.read_text(encoding="utf-8"), str(path), path.stem
+    entry = _library().joinpath(f"{text}.toml")
+    if not entry.is_file():
+        raise UnknownNameError("suite", text, suite_names())
+    return entry.read_text(encoding="utf-8"), f"{text}.toml", text
+
+
+def load_suite(name_or_path: str | Path) -> SuiteSpec:
+    """Load a built-in suite by name, or a suite file by path."""
+    text, origin, default = suite_text(name_or_path)
+    return load_suite_text(text, origin=origin, default_name=default)

@@ -1,0 +1,389 @@
+"""The results store of a suite: one SQLite file holding the suite and one row per rollout.
+
+The file is written in WAL mode, one short transaction per :meth:`ResultStore.write`, so
+several processes may write the same file at once, and a process killed mid-write leaves
+every committed rollout in place and nothing half written. A rollout stored twice (redone
+after a crash) keeps its first row. Rows follow :data:`~.records.ROW_KEYS`::
+
+    with ResultStore("results.db") as store:
+        store.open_suite(spec.name, spec.text, spec.hash, expected_total=spec.total)
+        skip = store.done()  # (cell, index) of the rollouts already run
+        store.write(rows)  # the rows of one finished task, in one transaction
+        store.export_csv("results.csv")
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import operator
+import os
+import platform
+import socket
+import sqlite3
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from wf_mujoco.errors import ConfigError, unknown_keys
+from wf_mujoco.evaluation.records import CELL_KEYS, METRICS, ROW_KEYS, STATUSES
+
+SCHEMA_VERSION = 1
+"""Written to ``PRAGMA user_version``; a file with tables but another version is refused."""
+
+BUSY_TIMEOUT = 30.0
+"""s a writer waits for another process's transaction before giving up."""
+
+VERSIONED_PACKAGES = ("wf_mujoco", "mujoco", "numpy", "scipy", "casadi", "filterpy")
+
+_REAL = frozenset({"magnitude", "wall_time", *METRICS})
+_INTEGER = frozenset({"index", "seed", "steps"})
+_JSON = frozenset({"mismatch_values"})
+_FILTER_KEYS = ("cell", *CELL_KEYS, "status")
+_INT64_MAX = 2**63 - 1
+
+_COLUMNS = ", ".join(f'"{k}"' for k in ROW_KEYS)
+
+
+def _column_sql(key: str) -> str:
+    if key in _REAL:
+        kind = "REAL"
+    elif key in _INTEGER:
+        kind = "INTEGER"
+    else:
+        kind = "TEXT"
+    if key in ("cell", "index"):
+        kind += " NOT NULL"
+    if key == "status":
+        kind += f" NOT NULL CHECK (status IN ({', '.join(repr(s) for s in STATUSES)}))"
+    return f'"{key}" {kind}'
+
+
+_SCHEMA = f"""
+CREATE TABLE suite (
+    id INTEGER PRIMARY KEY CHECK (id = 1),
+    name TEXT NOT NULL,
+    spec_text TEXT NOT NULL,
+    spec_hash TEXT NOT NULL,
+    created TEXT NOT NULL,
+    versions TEXT NOT NULL,
+    machine TEXT NOT NULL,
+    expected_total INTEGER NOT NULL
+);
+CREATE TABLE rollouts (
+    {", ".join(_column_sql(k) for k in ROW_KEYS)},
+    UNIQUE (cell, "index")
+);
+PRAGMA user_version = {SCHEMA_VERSION};
+"""
+
+
+def package_versions() -> dict[str, str | None]:
+    """Installed versions of wf_mujoco and its numerical dependencies (None if missing)."""
+    versions: dict[str, str | None] = {}
+    for name in VERSIONED_PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def machine_info() -> dict[str, Any]:
+    """The machine a suite runs on: platform, python version, cpu count, hostname."""
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        "hostname": socket.gethostname(),
+    }
+
+
+def _json_default(value: Any) -> Any:
+    # numpy scalars and arrays (sampled mismatch values) have no JSON encoding of their own
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
+
+
+class ResultStore:
+    """The SQLite results database of one suite at ``path`` (created if missing).
+
+    A context manager; the connection is closed on exit. Open one store per process
+    (a store is not shared across processes or threads); several processes may open
+    the same file.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]):
+        self.path = Path(path)
+        if self.path.is_dir():
+            raise ConfigError(f"{self.path} is a directory, not a results database file")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._conn = sqlite3.connect(
+                self.path, timeout=BUSY_TIMEOUT, isolation_level="IMMEDIATE"
+            )
+        except sqlite3.Error as exc:
+            raise ConfigError(f"{self.path} cannot be opened: {exc}") from exc
+        try:
+            self._prepare()
+        except sqlite3.DatabaseError as exc:
+            self._conn.close()
+            if getattr(exc, "sqlite_errorname", "") in ("SQLITE_NOTADB", "SQLITE_CORRUPT"):
+                raise ConfigError(
+                    f"{self.path} is not a results database ({exc}): pass another --db file"
+                ) from exc
+            raise
+        except BaseException:
+            self._conn.close()
+            raise
+
+    def _prepare(self) -> None:
+        conn = self._conn
+        conn.execute("PRAGMA journal_mode=WAL")
+        conn.execute("PRAGMA synchronous=NORMAL")
+        # one immediate transaction so that two processes creating the file do not race
+        with self._immediate():
+            tables = {
+                r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
+            }
+            version = conn.execute("PRAGMA user_version").fetchone()[0]
+            if not tables:
+                # not executescript: it would commit the transaction before running
+                for statement in _SCHEMA.split(";"):
+                    if statement.strip():
+                        conn.execute(statement)
+            elif version != SCHEMA_VERSION or not {"suite", "rollouts"} <= tables:
+                raise ConfigError(
+                    f"{self.path} is not a results database (an SQLite file with tables "
+                    f"{', '.join(sorted(tables))}): pass another --db file"
+                )
+
+    @contextmanager
+    def _immediate(self) -> Iterator[None]:
+        """A transaction holding the write lock from its start, so a read in it stays true."""
+        self._conn.execute("BEGIN IMMEDIATE")
+        try:
+            yield
+        except BaseException:
+            self._conn.rollback()
+            raise
+        self._conn.commit()
+
+    def close(self) -> None:
+        """Close the connection (idempotent)."""
+        self._conn.close()
+
+    def __enter__(self) -> ResultStore:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"ResultStore({str(self.path)!r})"
+
+    # -- the suite ------------------------------------------------------------------------
+
+    def open_suite(self, name: str, spec_text: str, spec_hash: str, *, expected_total: int) -> None:
+        """Record the suite in an empty store, or accept (resume) one with the same spec_hash.
+
+        ``expected_total`` is the number of rollouts the suite will run, for :meth:`status`.
+        A store already holding another spec raises ConfigError.
+        """
+        expected_total = operator.index(expected_total)
+        with self._immediate():
+            held = self._conn.execute("SELECT name, spec_hash FROM suite").fetchone()
+            if held is None:
+                self._conn.execute(
+                    "INSERT INTO suite (id, name, spec_text, spec_hash, created, versions,"
+                    " machine, expected_total) VALUES (1, ?, ?, ?, ?, ?, ?, ?)",
+                    (
+                        name,
+                        spec_text,
+                        spec_hash,
+                        datetime.now(UTC).isoformat(timespec="seconds"),
+                        json.dumps(package_versions()),
+                        json.dumps(machine_info()),
+                        expected_total,
+                    ),
+                )
+            elif held[1] != spec_hash:
+                raise ConfigError(
+                    f"{self.path} holds results of suite {held[0]!r} (spec {held[1][:12]}); "
+                    "a different spec cannot be added: use another --db file or delete it"
+                )
+            else:
+                self._conn.execute("UPDATE suite SET expected_total = ?", (expected_total,))
+
+    def suite_info(self) -> dict[str, Any]:
+        """The recorded suite: name, spec_text, spec_hash, versions, machine, created."""
+        row = self._conn.execute(
+            "SELECT name, spec_text, spec_hash, versions, machine, created, expected_total"
+            " FROM suite"
+        ).fetchone()
+        if row is None:
+            raise ConfigError(f"{self.path} holds no suite yet: call open_suite first")
+        name, spec_text, spec_hash, versions, machine, created, expected_total = row
+        return {
+            "name": name,
+            "spec_text": spec_text,
+            "spec_hash": spec_hash,
+            "versions": json.loads(versions),
+            "machine": json.loads(machine),
+            "created": created,
+            "expected_total": expected_total,
+        }
+
+    # -- rollouts -------------------------------------------------------------------------
+
+    def done(self) -> set[tuple[str, int]]:
+        """The (cell, index) of every stored rollout, whatever its status."""
+        return {(c, i) for c, i in self._conn.execute('SELECT cell, "index" FROM rollouts')}
+
+    def write(self, rows: Iterable[dict[str, Any]]) -> int:
+        """Store rows in one transaction; a (cell, index) already stored is skipped.
+
+        Every row is checked before any is written. Returns the number of rows stored.
+        """
+        values = [self._encode(row) for row in rows]
+        if not values:
+            return 0
+        placeholders = ", ".join("?" * len(ROW_KEYS))
+        with self._conn:
+            before = self._conn.total_changes
+            self._conn.executemany(
+                f"INSERT OR IGNORE INTO rollouts ({_COLUMNS}) VALUES ({placeholders})", values
+            )
+            return self._conn.total_changes - before
+
+    def rows(self, **filters: Any) -> list[dict[str, Any]]:
+        """Stored rows ordered by (cell, index), optionally where columns equal ``filters``.
+
+        Filters may name ``cell``, a key of CELL_KEYS or ``status``; a NaN or None
+        ``magnitude`` matches the rows stored without one. NULL metrics read as NaN.
+        """
+        unknown_keys(filters, _FILTER_KEYS, source=str(self.path), section="rows")
+        clauses, params = [], []
+        for key, value in filters.items():
+            value = self._encode_value(key, value, "rows filter")
+            if value is None:
+                clauses.append(f'"{key}" IS NULL')
+            else:
+                clauses.append(f'"{key}" = ?')
+                params.append(value)
+        return list(self._iter_rows(clauses, params))
+
+    def _iter_rows(
+        self, clauses: list[str] | None = None, params: list[Any] | None = None
+    ) -> Iterator[dict[str, Any]]:
+        where = f" WHERE {' AND '.join(clauses)}" if clauses else ""
+        cursor = self._conn.execute(
+            f'SELECT {_COLUMNS} FROM rollouts{where} ORDER BY cell, "index"', params or []
+        )
+        for values in cursor:
+            yield self._decode(values)
+
+    def status(self) -> dict[str, Any]:
+        """Progress: suite name, total (expected), done, failed (status not ok), left, by_status."""
+        suite = self._conn.execute("SELECT name, expected_total FROM suite").fetchone()
+        name, total = suite if suite is not None else (None, 0)
+        by_status = dict.fromkeys(STATUSES, 0)
+        for status, count in self._conn.execute(
+            "SELECT status, COUNT(*) FROM rollouts GROUP BY status"
+        ):
+            by_status[status] = count
+        done = sum(by_status.values())
+        return {
+            "suite": name,
+            "total": total,
+            "done": done,
+            "failed": done - by_status["ok"],
+            "left": total - done,
+            "by_status": by_status,
+        }
+
+    # -- export ---------------------------------------------------------------------------
+
+    def export_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write every row to a CSV file with header ROW_KEYS (mismatch_values as JSON)."""
+        with open(path, "w", newline="", encoding="utf-8") as f:
+            writer = csv.writer(f)
+            writer.writerow(ROW_KEYS)
+            for row in self._iter_rows():
+                row["mismatch_values"] = json.dumps(row["mismatch_values"])
+                writer.writerow("" if row[k] is None else row[k] for k in ROW_KEYS)
+
+    def export_parquet(self, path: str | os.PathLike[str]) -> None:
+        """Write every row to a parquet file with columns ROW_KEYS (mismatch_values as JSON).
+
+        Needs the optional dependency pyarrow.
+        """
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError as exc:
+            raise ConfigError(
+                "parquet export needs pyarrow: pip install 'wf_mujoco[parquet]'"
+            ) from exc
+        types = {
+            k: pa.float64() if k in _REAL else pa.int64() if k in _INTEGER else pa.string()
+            for k in ROW_KEYS
+        }
+        columns: dict[str, list[Any]] = {k: [] for k in ROW_KEYS}
+        for row in self._iter_rows():
+            row["mismatch_values"] = json.dumps(row["mismatch_values"])
+            for k in ROW_KEYS:
+                columns[k].append(row[k])
+        schema = pa.schema([(k, types[k]) for k in ROW_KEYS])
+        pq.write_table(pa.table(columns, schema=schema), path)
+
+    # -- row encoding ---------------------------------------------------------------------
+
+    def _encode(self, row: Mapping[str, Any]) -> tuple[Any, ...]:
+        """The SQL values of one row, checked against ROW_KEYS and STATUSES."""
+        where = f"row {row.get('cell')!r} #{row.get('index')!r}"
+        missing = [k for k in ROW_KEYS if k not in row]
+        if missing:
+            raise ConfigError(
+                f"{where} lacks the key {missing[0]!r}; a row has exactly the keys of ROW_KEYS"
+            )
+        unknown_keys(row, ROW_KEYS, source=where)
+        if row["status"] not in STATUSES:
+            raise ConfigError(
+                f"{where} has status {row['status']!r}; statuses are {', '.join(STATUSES)}"
+            )
+        return tuple(self._encode_value(k, row[k], where) for k in ROW_KEYS)
+
+    @staticmethod
+    def _encode_value(key: str, value: Any, where: str) -> Any:
+        if value is None:
+            return None
+        try:
+            if key in _REAL:
+                value = float(value)
+                return None if math.isnan(value) else value
+            if key in _INTEGER:
+                value = operator.index(value)
+                if not -_INT64_MAX - 1 <= value <= _INT64_MAX:
+                    raise ValueError("outside the 64-bit integers SQLite stores")
+                return value
+            if key in _JSON:
+                return json.dumps(dict(value), default=_json_default)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"{where}: {key} = {value!r} cannot be stored: {exc}") from exc
+        return str(value)
+
+    @staticmethod
+    def _decode(values: tuple[Any, ...]) -> dict[str, Any]:
+        row = dict(zip(ROW_KEYS, values, strict=True))
+        for key in _REAL:
+            if row[key] is None:
+                row[key] = math.nan
+        if row["mismatch_values"] is not None:
+            row["mismatch_values"] = json.loads(row["mismatch_values"])
+        return row
