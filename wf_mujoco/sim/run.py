@@ -14,6 +14,8 @@ from wf_mujoco.sim.executor import Rollout, execute
 from wf_mujoco.sim.mismatch import MismatchSpec, geometry_overrides
 from wf_mujoco.sim.world import TrueWorld, build_world_model
 
+MAX_DRAWN_POINTS = 25
+
 
 @dataclass(frozen=True)
 class RolloutRun:
@@ -82,7 +84,8 @@ def render_run(
 ) -> Path:
     """Render a rollout into ``path`` (.mp4 or .gif) with its planned path and goal drawn.
 
-    ``fps`` defaults to real time (one frame per control period).
+    ``fps`` defaults to one frame per control period; a lower rate skips periods, so the
+    video still plays in real time.
     """
     from wf_mujoco.render.video import render_rollout
 
@@ -92,17 +95,25 @@ def render_run(
     drawn = planned_path(run.plan)
     if drawn is not None and scenario.system.config_indices[:2] != (0, 1):
         drawn = drawn[:, [ix, iy]]
+    if drawn is not None and len(drawn) > MAX_DRAWN_POINTS:
+        # A dense reference (an open-loop plan's states) as a few dozen segments: each is
+        # a translucent capsule, and hundreds of them slow software rendering tenfold.
+        keep = np.unique(np.linspace(0, len(drawn) - 1, MAX_DRAWN_POINTS).round().astype(int))
+        drawn = drawn[keep]
     # The same robot (geometry included) with the path drawn in; qpos has the same layout.
     render_model = build_world_model(
         scenario, geometry=geometry_overrides(world.sample), plan_path=drawn
     ).scene.model
-    fps = fps or 1.0 / world.control_period
+    real_time = 1.0 / world.control_period
+    fps = fps or real_time
+    # Fewer frames than control periods: skip periods, so the video still plays in real time.
+    stride = max(1, round(real_time / fps))
     return render_rollout(
         render_model,
-        np.array(world.qpos_log),
+        np.array(world.qpos_log)[::stride],
         path,
         camera=camera,
-        fps=fps,
+        fps=real_time / stride,
         width=width,
         height=height,
         fast=fast,

@@ -53,7 +53,7 @@ _OBSTACLE_RGBA = (0.58, 0.40, 0.30, 1.0)
 _WALL_RGBA = (0.28, 0.30, 0.36, 1.0)
 _GOAL_RGBA = (0.10, 0.80, 0.25, 0.35)
 _HEADING_RGBA = (0.05, 0.55, 0.15, 0.9)
-_PATH_RGBA = (1.00, 0.55, 0.00, 0.9)
+_PATH_RGBA = (1.00, 0.55, 0.00, 1.0)  # opaque: translucent geoms are slow on llvmpipe
 
 # World directions of the plane's u and v axes and of its normal (u × v).
 _AXES = {
