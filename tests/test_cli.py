@@ -34,16 +34,55 @@ def test_unknown_scenario_is_one_line_error(capsys):
     assert "bug-trap" in err
 
 
-def test_demo_writes_figure_video_and_table(tmp_path, capsys):
-    args = ["demo", "--out", str(tmp_path), "--rollouts", "2", "--no-progress"]
-    args += ["--scenario", "bug-trap", "--scenario", "parallel-parking"]
+TINY_SUITE = """\
+name = "tiny"
+rollouts = 2
+batch = 2
+horizon = 3.0
+scenarios = ["bug-trap"]
+filters = ["auto"]
+[[plans]]
+name = "tracker"
+[[sweeps]]
+mismatch = "mass_scale"
+distribution = "uniform"
+magnitudes = [0.0, 0.3]
+"""
+
+
+def test_demo_runs_and_reports_a_suite(tmp_path, capsys):
+    suite = tmp_path / "tiny.toml"
+    suite.write_text(TINY_SUITE)
+    out = tmp_path / "out"
+    args = ["demo", "--out", str(out), "--suite", str(suite), "--workers", "1", "--no-progress"]
     assert cli.main(args) == 0
-    assert (tmp_path / "demo.png").stat().st_size > 10_000
-    assert (tmp_path / "demo.mp4").stat().st_size > 10_000
-    out = capsys.readouterr().out
-    rows = {line.split()[0]: line.split() for line in out.splitlines()[1:3]}
-    assert rows["bug-trap"][4] == "2"  # both worlds reached the goal
-    assert rows["parallel-parking"][5] == "2"  # the forward tracker cannot park: collisions
+    text = capsys.readouterr().out
+    assert "bug-trap" in text and "ε=0.3" in text
+    assert (out / "tiny.db").is_file() and (out / "report" / "summary.html").is_file()
+    assert len(list((out / "report" / "videos").glob("*.mp4"))) == 2  # worst and typical
+    # suite status, export and a second run that has nothing left to do
+    assert cli.main(["suite", "status", str(out / "tiny.db"), "--json"]) == 0
+    status = json.loads(capsys.readouterr().out)
+    assert (status["total"], status["done"], status["left"]) == (4, 4, 0)
+    assert (
+        cli.main(["suite", "export", str(out / "tiny.db"), "--csv", str(tmp_path / "r.csv")]) == 0
+    )
+    assert len((tmp_path / "r.csv").read_text().splitlines()) == 5
+    args = ["suite", "run", str(suite), "--db", str(out / "tiny.db"), "--workers", "1"]
+    assert cli.main([*args, "--no-progress"]) == 0
+    assert "0 rollouts" in capsys.readouterr().out
+
+
+def test_suite_list_and_show(capsys):
+    assert cli.main(["suite", "list"]) == 0
+    assert "quick" in capsys.readouterr().out
+    assert cli.main(["suite", "show", "quick"]) == 0
+    assert 'name = "quick"' in capsys.readouterr().out
+
+
+def test_suite_status_of_a_missing_db_is_one_line(tmp_path, capsys):
+    assert cli.main(["suite", "status", str(tmp_path / "none.db")]) == 2
+    assert "no results database" in capsys.readouterr().err
 
 
 def test_rollout_json(capsys):

@@ -27,13 +27,12 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser(
-        "demo", help="closed-loop MuJoCo rollouts of every scenario: a table, a figure, a video"
+        "demo", help="run and report the quick robustness suite (about 2 minutes)"
     )
     demo.add_argument("--out", default="wf_demo", help="output directory (default: wf_demo)")
-    demo.add_argument("--rollouts", type=int, default=8, help="perturbed worlds per scenario")
-    demo.add_argument("--no-video", action="store_true", help="skip the video")
-    demo.add_argument("--seed", type=int, default=0)
-    demo.add_argument("--scenario", action="append", help="only this scenario (repeatable)")
+    demo.add_argument("--suite", default="quick", help="the suite (default: quick)")
+    demo.add_argument("--workers", type=int, default=2, help="local processes (default: 2)")
+    demo.add_argument("--no-videos", action="store_true", help="skip the videos")
     demo.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
     def world_options(p: argparse.ArgumentParser) -> None:
@@ -133,19 +132,18 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _demo(args: argparse.Namespace) -> None:
-    from wf_mujoco.demo import format_demo_table, run_demo
+    from wf_mujoco.demo import run_demo
 
-    if args.rollouts < 1:
-        raise WfError("--rollouts must be at least 1")
+    if args.workers < 1:
+        raise WfError("--workers must be at least 1")
     files, table = run_demo(
         args.out,
-        rollouts=args.rollouts,
-        seed=args.seed,
-        names=args.scenario,
-        video=not args.no_video,
+        suite=args.suite,
+        workers=args.workers,
+        videos=not args.no_videos,
         progress=not args.no_progress,
     )
-    print(format_demo_table(table))
+    print(table)
     for kind, path in files.items():
         print(f"{kind}: {path}")
 
