@@ -111,3 +111,42 @@ def test_a_killed_run_resumes_with_every_rollout_exactly_once(tmp_path, sig):
     run_suite(load_suite_text(path.read_text(), origin=str(path)), reference, progress=False)
     with ResultStore(reference) as ref:
         assert rows_equal(rows, ref.rows())
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry))
+    return out
+
+
+def test_a_dead_worker_loses_only_its_rollouts_in_flight(tmp_path):
+    """A worker process killed mid-run: one clear error, finished rows kept, a rerun completes."""
+    path = tmp_path / "tiny.toml"
+    path.write_text(SUITE.format(horizon=6.0).replace("batch = 2", "batch = 1"))
+    db = tmp_path / "d.db"
+    cmd = [sys.executable, "-m", "wf_mujoco.cli", "suite", "run", str(path), "--db", str(db)]
+    cmd += ["--workers", "2", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while _count(db) < 2 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    workers = _children(proc.pid)
+    assert proc.poll() is None and workers, "the run finished before a worker could be killed"
+    for child in workers:  # the pool's processes (and its resource tracker)
+        os.kill(child, signal.SIGKILL)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and b"run the same command again" in err
+    kept = _count(db)
+    assert 2 <= kept < 12
+    subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+    with ResultStore(db) as store:
+        rows = store.rows()
+        assert len(rows) == 12 and len({(r["cell"], r["index"]) for r in rows}) == 12

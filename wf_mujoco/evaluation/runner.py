@@ -198,6 +198,16 @@ def run_suite(
                 bar.update(len(rows))
         except KeyboardInterrupt:
             stats.interrupted = True
+        except Exception as exc:  # a worker died (killed, out of memory, a crash in C)
+            from concurrent.futures.process import BrokenProcessPool
+
+            from wf_mujoco.errors import WfError
+
+            what = "a worker process died" if isinstance(exc, BrokenProcessPool) else str(exc)
+            raise WfError(
+                f"{spec.name}: {what}; {stats.written} rollouts of this run are stored, the "
+                "ones in flight are not: run the same command again to redo them"
+            ) from None
         finally:
             results.close()
             bar.close()
