@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from wf_mujoco.angles import wrap_angle
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.sim import robots
 from wf_mujoco.sim.mismatch import (
@@ -36,7 +35,13 @@ from wf_mujoco.sim.mismatch import (
     sensor_noise,
 )
 from wf_mujoco.sim.scene import Scene, build_scene
-from wf_mujoco.sim.sensors import GaussianNoise, ObservationLayout, SensorNoise, SensorSuite
+from wf_mujoco.sim.sensors import (
+    GaussianNoise,
+    ObservationLayout,
+    SensorNoise,
+    SensorSuite,
+    add_sensors,
+)
 
 # MuJoCo warnings that mean the simulation has gone wrong.
 DIVERGENCE_WARNINGS = (
@@ -112,8 +117,6 @@ def build_world_model(
     if lag_ready:
         prepare_spec(spec)
     adapter = robots.adapter_for(system)
-    from wf_mujoco.sim.sensors import add_sensors
-
     add_sensors(spec, sensors, plane=adapter.plane)
     scene = build_scene(scenario, spec, plan_path=plan_path)
     full = scene.spec.copy()
@@ -299,12 +302,3 @@ def divergence_reason(qpos: np.ndarray, qvel: np.ndarray, new_warnings: np.ndarr
     if raised:
         return f"MuJoCo warned {', '.join(raised)}: the simulation is unstable"
     return None
-
-
-def wrap_states(system, x: np.ndarray) -> np.ndarray:
-    """States with angles wrapped (for records)."""
-    out = np.array(x, dtype=float)
-    ang = list(system.angle_indices)
-    if ang:
-        out[..., ang] = wrap_angle(out[..., ang])
-    return out
