@@ -38,6 +38,7 @@ import hashlib
 import itertools
 import zlib
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -158,6 +159,10 @@ class SuiteSpec:
 
     def cells(self) -> list[Cell]:
         """Every cell, in a fixed order; a sweep skips the systems it cannot act on."""
+        return list(self._cells)
+
+    @cached_property
+    def _cells(self) -> tuple[Cell, ...]:
         sweeps = self.sweeps or (Sweep("none", "fixed", (0.0,)),)
         out = []
         for sc_name, plan, filt, sweep in itertools.product(
@@ -183,7 +188,7 @@ class SuiteSpec:
                         MismatchSpec.from_mapping(table),
                     )
                 )
-        return out
+        return tuple(out)
 
     def seed_of(self, cell: Cell, index: int) -> int:
         """The world seed of rollout ``index`` of ``cell``: from (suite seed, cell, index)."""
