@@ -150,3 +150,21 @@ def test_a_dead_worker_loses_only_its_rollouts_in_flight(tmp_path):
     with ResultStore(db) as store:
         rows = store.rows()
         assert len(rows) == 12 and len({(r["cell"], r["index"]) for r in rows}) == 12
+
+
+def test_a_rollout_that_raises_is_stored_as_an_error_and_the_suite_goes_on(tmp_path):
+    text = SUITE.format(horizon=2.0).replace(
+        '[[plans]]\nname = "tracker"',
+        '[[plans]]\nname = "tracker"\n\n[[plans]]\nname = "pd"\nlabel = "bad-pd"\n'
+        "params = { kp = 1.0, speed = 1.0, lookahead = 0.5, bogus = 1 }",
+    )
+    text = text.replace('["bug-trap", "open-field"]', '["bug-trap"]')  # pd drives point masses
+    s = load_suite_text(text, origin="t.toml")
+    run_suite(s, tmp_path / "e.db", progress=False)
+    with ResultStore(tmp_path / "e.db") as store:
+        rows = store.rows()
+    bad = [r for r in rows if r["plan"] == "bad-pd"]
+    good = [r for r in rows if r["plan"] == "tracker"]
+    assert len(bad) == len(good) == 6
+    assert {r["status"] for r in bad} == {"error"} and "bogus" in bad[0]["reason"]
+    assert all(r["status"] in ("ok", "failed") for r in good)
