@@ -59,6 +59,20 @@ def test_same_results_with_one_worker_two_workers_and_dask(tmp_path):
     assert all(r["trajectory"] and os.path.exists(r["trajectory"]) for r in failed)
 
 
+def test_only_the_metrics_asked_for_are_recorded(tmp_path):
+    s = load_suite_text(
+        SUITE.format(horizon=2.0).replace(
+            "seed = 5", 'seed = 5\nmetrics = ["success", "path_length"]'
+        ),
+        origin="m.toml",
+    )
+    run_suite(s, tmp_path / "m.db", progress=False)
+    with ResultStore(tmp_path / "m.db") as store:
+        row = store.rows()[0]
+    assert row["path_length"] > 0 and row["success"] in (0.0, 1.0)
+    assert row["final_error"] != row["final_error"]  # NaN: not asked for
+
+
 def test_rerun_skips_finished_and_a_different_spec_is_refused(tmp_path):
     db = tmp_path / "r.db"
     run_suite(spec(), db, progress=False)

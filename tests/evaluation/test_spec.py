@@ -72,6 +72,7 @@ def test_cells_seeds_and_skipped_sweeps():
         (("sensor_noise_scale = 1.0", "noise = 1.0"), ["unknown mismatch 'noise'"]),
         (("seed = 1", 'seed = "one"'), ["seed", "whole number"]),
         (("[[plans]]", "[[plan]]"), ["unknown key 'plan'"]),
+        (("seed = 1", 'seed = 1\nmetrics = ["succes"]'), ["unknown metric 'succes'", "success"]),
         (("rollouts = 3", "rollouts = 3\nscenarios = ["), ["malformed TOML"]),
     ],
 )

@@ -116,7 +116,11 @@ def run_task(text: str, origin: str, task: Task, trajectories: str | None = None
             "wall_time": wall,
             "mismatch_values": sample.to_dict(),
         }
-        row |= rollout_metrics(r, sc, reference)
+        # Metrics the spec does not ask for are stored as NaN (the columns always exist).
+        row |= {
+            k: (v if k in spec.metrics else float("nan"))
+            for k, v in rollout_metrics(r, sc, reference).items()
+        }
         keep = spec.keep_trajectories
         if trajectories and (keep == "all" or (keep == "failed" and status != "ok")):
             r.info["mismatch_values"] = sample.to_dict()

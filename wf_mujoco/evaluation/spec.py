@@ -10,6 +10,7 @@ The format, with every key::
     batch = 8                     # worlds run together in one mujoco.batch (a task)
     time_limit = 300.0            # s of wall time per task before it is stopped
     keep_trajectories = "failed"  # none | failed | all: .npz files beside the db
+    metrics = ["success", "final_error"]  # optional: the metrics to record (default all)
     scenarios = ["bug-trap", "open-field"]
     filters = ["auto"]            # names, or "auto": kalman where it applies, else perfect
 
@@ -46,7 +47,7 @@ import numpy as np
 
 from wf_mujoco import scenarios as scenario_lib
 from wf_mujoco.errors import ConfigError, UnknownNameError
-from wf_mujoco.evaluation.records import cell_key
+from wf_mujoco.evaluation.records import METRICS, cell_key
 from wf_mujoco.feedback.registry import PD_SYSTEMS, PURSUIT_SYSTEMS, plan_names
 from wf_mujoco.scenarios.toml_tools import (
     TomlSource,
@@ -69,6 +70,7 @@ TOP_KEYS = [
     "batch",
     "time_limit",
     "keep_trajectories",
+    "metrics",
     "scenarios",
     "filters",
     "plans",
@@ -151,6 +153,7 @@ class SuiteSpec:
     sweeps: tuple[Sweep, ...]
     background: dict[str, Any]
     description: str = ""
+    metrics: tuple[str, ...] = METRICS
 
     @property
     def hash(self) -> str:
@@ -236,6 +239,10 @@ def load_suite_text(
     if keep not in KEEP:
         raise src.error("keep_trajectories", f"must be one of {', '.join(KEEP)}, got {keep!r}")
 
+    metrics = tuple(_str_list(doc.get("metrics", list(METRICS)), src, "metrics"))
+    for m in metrics:
+        if m not in METRICS:
+            raise src.error("metrics", f"unknown metric {m!r}; known metrics: {', '.join(METRICS)}")
     names = _str_list(require(doc, "scenarios", src, None), src, "scenarios")
     known = scenario_lib.names()
     for i, n in enumerate(names):
@@ -273,6 +280,7 @@ def load_suite_text(
         sweeps=sweeps,
         background=dict(background),
         description=as_str(doc.get("description", ""), src, "description"),
+        metrics=metrics,
     )
     _check_combinations(spec, src)
     return spec
