@@ -7,8 +7,9 @@ import math
 import numpy as np
 
 from wf_mujoco import scenarios
-from wf_mujoco.evaluation.metrics import distance_to_polyline, rollout_metrics, suite_status
+from wf_mujoco.evaluation.metrics import rollout_metrics, suite_status
 from wf_mujoco.feedback import Plan
+from wf_mujoco.geometry import distance_to_polyline
 from wf_mujoco.sensing import PerfectState
 from wf_mujoco.sim.executor import execute
 from wf_mujoco.sim.model_world import ModelWorld

@@ -6,21 +6,8 @@ import math
 
 import numpy as np
 
+from wf_mujoco.geometry.paths import distance_to_polyline
 from wf_mujoco.sim.executor import Rollout
-
-
-def distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
-    """Euclidean distance ``(T,)`` of points ``(T, 2)`` to the polyline ``path`` ``(K, 2)``."""
-    path = np.asarray(path, dtype=float)
-    if len(path) == 1:
-        return np.linalg.norm(points - path[0], axis=1)
-    a, d = path[:-1], np.diff(path, axis=0)
-    L2 = (d * d).sum(axis=1)
-    safe = np.where(L2 > 0, L2, 1.0)
-    t = np.clip(((points[:, None] - a[None]) * d[None]).sum(-1) / safe, 0.0, 1.0)
-    t = np.where(L2[None] > 0, t, 0.0)
-    closest = a[None] + t[..., None] * d[None]
-    return np.linalg.norm(points[:, None] - closest, axis=-1).min(axis=1)
 
 
 def rollout_metrics(rollout: Rollout, scenario, reference: np.ndarray | None) -> dict:

@@ -7,7 +7,9 @@
   and the lander);
 - ``pure-pursuit`` and ``pd``: those trackers by name;
 - ``open-loop``: the tracker's actions recorded on the simplified model, replayed
-  blindly (the plan a model-based planner hands over without feedback).
+  blindly (the plan a model-based planner hands over without feedback);
+- ``replanning``: the tracker, planning a new grid path from the current state whenever
+  it leaves a tube around its path (parameters ``tube`` [m], ``min_interval`` [s]).
 """
 
 from __future__ import annotations
@@ -26,11 +28,14 @@ PURSUIT_SYSTEMS = ("simple-car", "dubins", "reeds-shepp", "car-trailers", "diff-
 PD_SYSTEMS = ("double-integrator", "lander")
 
 
-def _reference(scenario, approach: float = 0.0) -> np.ndarray:
-    """The grid path to the goal, kept away from walls where it can be.
+def reference_path(
+    scenario, *, approach: float = 0.0, start: np.ndarray | None = None
+) -> np.ndarray:
+    """The grid path ``(K, 2)`` to the goal, kept away from walls where it can be.
 
     With ``approach`` > 0 and a heading-constrained goal, the path ends with a straight
     run of that length along the goal heading, so a tracker arrives facing the right way.
+    ``start`` ``(2,)`` replaces the scenario's start position (for replanning).
     """
     from wf_mujoco.errors import InfeasibleProblemError
     from wf_mujoco.planning import grid_path
@@ -50,14 +55,15 @@ def _reference(scenario, approach: float = 0.0) -> np.ndarray:
         approaches = [pre] if pre is not None and checker.is_free(pre) else []
         for target in [*approaches, None]:
             try:
-                path = grid_path(scenario, clearance_radius=radius, goal=target).points
+                found = grid_path(scenario, clearance_radius=radius, goal=target, start=start)
+                path = found.points
             except InfeasibleProblemError:
                 continue
             if target is None:
                 return path
             if checker.check_trajectory(np.stack([target, end]), 0.05).free:
                 return np.vstack([path, end])
-    return grid_path(scenario).points
+    return grid_path(scenario, start=start).points
 
 
 def _disc_checker(scenario, radius: float):
@@ -77,7 +83,7 @@ def _pure_pursuit(scenario, **params: Any) -> Plan:
             f"{scenario.system.name!r}; use plan 'pd' or 'tracker'"
         )
     defaults = _pursuit_defaults(scenario)
-    path = _reference(scenario, approach=2.0 * defaults["lookahead"])
+    path = reference_path(scenario, approach=2.0 * defaults["lookahead"])
     return PurePursuit(scenario.system, path, **(defaults | params))
 
 
@@ -99,7 +105,7 @@ def _pd(scenario, **params: Any) -> Plan:
             f"pd drives point masses ({', '.join(PD_SYSTEMS)}), not {scenario.system.name!r}; "
             "use plan 'pure-pursuit' or 'tracker'"
         )
-    return PDTracker(scenario.system, _reference(scenario), **params)
+    return PDTracker(scenario.system, reference_path(scenario), **params)
 
 
 def _tracker(scenario, **params: Any) -> Plan:
@@ -123,11 +129,35 @@ def _open_loop(scenario, **params: Any) -> Plan:
     )
 
 
+def _replanning(scenario, *, tube: float = 0.5, min_interval: float = 1.0, **params: Any) -> Plan:
+    from wf_mujoco.feedback.replanning import Replanner
+
+    system = scenario.system
+    if system.name in PD_SYSTEMS:
+
+        def make_tracker(path):
+            return PDTracker(system, path, **params)
+
+        approach = 0.0
+    else:
+        defaults = _pursuit_defaults(scenario) | params
+        approach = 2.0 * defaults["lookahead"]
+
+        def make_tracker(path):
+            return PurePursuit(system, path, **defaults)
+
+    def plan_path(sc, start):
+        return reference_path(sc, approach=approach, start=start)
+
+    return Replanner(scenario, plan_path, make_tracker, tube=tube, min_interval=min_interval)
+
+
 PLANS: dict[str, Callable[..., Plan]] = {
     "tracker": _tracker,
     "pure-pursuit": _pure_pursuit,
     "pd": _pd,
     "open-loop": _open_loop,
+    "replanning": _replanning,
 }
 
 

@@ -15,6 +15,7 @@ from wf_mujoco.geometry.footprints import (
     RectangleFootprint,
 )
 from wf_mujoco.geometry.goal import GoalRegion
+from wf_mujoco.geometry.paths import distance_to_polyline
 from wf_mujoco.geometry.shapes import Box, Disc, Polygon, Workspace
 
 __all__ = [
@@ -31,4 +32,5 @@ __all__ = [
     "RectangleFootprint",
     "TrajectoryCheck",
     "Workspace",
+    "distance_to_polyline",
 ]

@@ -42,6 +42,7 @@ def grid_path(
     resolution: float | None = None,
     clearance_radius: float | None = None,
     goal: np.ndarray | None = None,
+    start: np.ndarray | None = None,
 ) -> GridPath:
     """Shortest 8-connected grid path from the start's position to the goal's, shortcut.
 
@@ -55,6 +56,7 @@ def grid_path(
         clearance_radius: radius [m] of the disc kept free around the path; default a
             little over half the robot's width (its inscribed radius for a disc).
         goal: ``(2,)`` position to reach instead of the goal region's centre.
+        start: ``(2,)`` position to start from instead of the scenario's start.
 
     Raises:
         InfeasibleProblemError: when no free path joins the start and the goal.
@@ -71,7 +73,9 @@ def grid_path(
     free = checker.is_free(centres).reshape(gx.shape)
 
     ix, iy = scenario.system.config_indices[:2]
-    start = np.array([scenario.start[ix], scenario.start[iy]])
+    if start is None:
+        start = np.array([scenario.start[ix], scenario.start[iy]])
+    start = np.asarray(start, dtype=float)
     if goal is None:
         goal = np.array([scenario.goal.center[ix], scenario.goal.center[iy]])
     goal = np.asarray(goal, dtype=float)
