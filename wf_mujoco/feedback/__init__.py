@@ -1,14 +1,43 @@
 """Feedback plans (Section III): π : I → U, batched over worlds.
 
-So far the baseline trackers (pure pursuit, PD) and open-loop action sequences; plans are
-built by name with :func:`make_plan`.
+Navigation functions on grids (Figs. 9–10) and in polygonal workspaces (Fig. 12), the
+baseline trackers (pure pursuit, PD), open-loop action sequences and replanning; plans
+are built by name with :func:`make_plan`.
 """
 
 from __future__ import annotations
 
 from wf_mujoco.feedback.base import Plan
+from wf_mujoco.feedback.grid import (
+    GridProblem,
+    check_navigation_function,
+    dijkstra_navigation,
+    policy,
+    wavefront,
+)
+from wf_mujoco.feedback.navigation import (
+    ExactCostToGo,
+    FastMarchingCostToGo,
+    NavigationFunctionPlan,
+)
 from wf_mujoco.feedback.open_loop import OpenLoop, rest_action
 from wf_mujoco.feedback.registry import make_plan, plan_names
 from wf_mujoco.feedback.trackers import PDTracker, PurePursuit
 
-__all__ = ["OpenLoop", "PDTracker", "Plan", "PurePursuit", "make_plan", "plan_names", "rest_action"]
+__all__ = [
+    "ExactCostToGo",
+    "FastMarchingCostToGo",
+    "GridProblem",
+    "NavigationFunctionPlan",
+    "OpenLoop",
+    "PDTracker",
+    "Plan",
+    "PurePursuit",
+    "check_navigation_function",
+    "dijkstra_navigation",
+    "make_plan",
+    "plan_names",
+    "policy",
+    "rest_action",
+    "wavefront",
+]

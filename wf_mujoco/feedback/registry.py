@@ -9,7 +9,10 @@
 - ``open-loop``: the tracker's actions recorded on the simplified model, replayed
   blindly (the plan a model-based planner hands over without feedback);
 - ``replanning``: the tracker, planning a new grid path from the current state whenever
-  it leaves a tube around its path (parameters ``tube`` [m], ``min_interval`` [s]).
+  it leaves a tube around its path (parameters ``tube`` [m], ``min_interval`` [s]);
+- ``navigation-function``: descent of the exact Euclidean cost-to-go (visibility graph)
+  or its fast-marching approximation (``method = "fast-marching"``), Fig. 12, for the
+  double integrator and the cars.
 """
 
 from __future__ import annotations
@@ -152,12 +155,57 @@ def _replanning(scenario, *, tube: float = 0.5, min_interval: float = 1.0, **par
     return Replanner(scenario, plan_path, make_tracker, tube=tube, min_interval=min_interval)
 
 
+NAVIGATION_SYSTEMS = ("double-integrator", "simple-car", "dubins", "reeds-shepp")
+
+
+def _navigation(
+    scenario,
+    *,
+    method: str = "exact",
+    resolution: float | None = None,
+    speed: float | None = None,
+    **params: Any,
+) -> Plan:
+    """Fig. 12: descend the Euclidean cost-to-go of a disc as wide as the robot."""
+    from wf_mujoco.feedback.navigation import (
+        ExactCostToGo,
+        FastMarchingCostToGo,
+        NavigationFunctionPlan,
+    )
+    from wf_mujoco.planning.grid import half_width
+
+    system = scenario.system
+    if system.name not in NAVIGATION_SYSTEMS:
+        raise ConfigError(
+            f"navigation-function plans drive {', '.join(NAVIGATION_SYSTEMS)}, not "
+            f"{system.name!r}; use 'tracker'"
+        )
+    ix, iy = system.config_indices[:2]
+    goal = scenario.goal.center[[ix, iy]]
+    radius = 1.05 * half_width(scenario)
+    if method == "exact":
+        ctg = ExactCostToGo(scenario.workspace, goal, radius=radius)
+    elif method == "fast-marching":
+        xmin, _, xmax, _ = scenario.workspace.bounds
+        res = resolution or (xmax - xmin) / 200.0
+        ctg = FastMarchingCostToGo(scenario.workspace, goal, res, radius=radius)
+    else:
+        raise ConfigError(f"unknown method {method!r}; use 'exact' or 'fast-marching'")
+    if speed is None:
+        speed = 0.8 if system.name == "double-integrator" else 0.8 * system.speed_max
+    if system.name != "double-integrator":
+        params.setdefault("lookahead", _turning_radius(system))
+    params.setdefault("slow_radius", 1.0)
+    return NavigationFunctionPlan(ctg, system, speed, **params)
+
+
 PLANS: dict[str, Callable[..., Plan]] = {
     "tracker": _tracker,
     "pure-pursuit": _pure_pursuit,
     "pd": _pd,
     "open-loop": _open_loop,
     "replanning": _replanning,
+    "navigation-function": _navigation,
 }
 
 
