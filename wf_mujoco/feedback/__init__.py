@@ -1,6 +1,7 @@
 """Feedback plans (Section III): π : I → U, batched over worlds.
 
-Navigation functions on grids (Figs. 9–10) and in polygonal workspaces (Fig. 12), the
+Navigation functions on grids (Figs. 9–10) and in polygonal workspaces (Fig. 12),
+triangulation vector fields (Fig. 11), the
 baseline trackers (pure pursuit, PD), open-loop action sequences and replanning; plans
 are built by name with :func:`make_plan`.
 """
@@ -23,6 +24,7 @@ from wf_mujoco.feedback.navigation import (
 from wf_mujoco.feedback.open_loop import OpenLoop, rest_action
 from wf_mujoco.feedback.registry import make_plan, plan_names
 from wf_mujoco.feedback.trackers import PDTracker, PurePursuit
+from wf_mujoco.feedback.triangulation import TriangulationField, TriangulationPlan
 
 __all__ = [
     "ExactCostToGo",
@@ -33,6 +35,8 @@ __all__ = [
     "PDTracker",
     "Plan",
     "PurePursuit",
+    "TriangulationField",
+    "TriangulationPlan",
     "check_navigation_function",
     "dijkstra_navigation",
     "make_plan",

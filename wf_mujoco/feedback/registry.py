@@ -12,7 +12,9 @@
   it leaves a tube around its path (parameters ``tube`` [m], ``min_interval`` [s]);
 - ``navigation-function``: descent of the exact Euclidean cost-to-go (visibility graph)
   or its fast-marching approximation (``method = "fast-marching"``), Fig. 12, for the
-  double integrator and the cars.
+  double integrator and the cars;
+- ``triangulation``: the constant-per-triangle (``smooth = false``) or blended vector
+  field over a constrained triangulation of the free space, Fig. 11.
 """
 
 from __future__ import annotations
@@ -199,6 +201,37 @@ def _navigation(
     return NavigationFunctionPlan(ctg, system, speed, **params)
 
 
+TRIANGULATION_SYSTEMS = (*NAVIGATION_SYSTEMS, "diff-drive")
+
+
+def _triangulation(
+    scenario, *, smooth: bool = True, speed: float | None = None, **params: Any
+) -> Plan:
+    """Fig. 11: a vector field over a triangulation of the free space, toward the goal."""
+    from wf_mujoco.feedback.triangulation import TriangulationField, TriangulationPlan
+    from wf_mujoco.planning.grid import half_width
+
+    system = scenario.system
+    if system.name not in TRIANGULATION_SYSTEMS:
+        raise ConfigError(
+            f"triangulation plans drive {', '.join(TRIANGULATION_SYSTEMS)}, not "
+            f"{system.name!r}; use 'tracker'"
+        )
+    ix, iy = system.config_indices[:2]
+    goal = scenario.goal.center[[ix, iy]]
+    field = TriangulationField(scenario.workspace, goal, radius=1.05 * half_width(scenario))
+    if speed is None:
+        if system.name == "diff-drive":
+            speed = 0.6 * system.wheel_speed_max * system.wheel_radius
+        elif system.name == "double-integrator":
+            speed = 0.8
+        else:
+            speed = 0.8 * system.speed_max
+    if system.name not in ("double-integrator", "diff-drive"):
+        params.setdefault("lookahead", _turning_radius(system))
+    return TriangulationPlan(field, system, speed, smooth, **params)
+
+
 PLANS: dict[str, Callable[..., Plan]] = {
     "tracker": _tracker,
     "pure-pursuit": _pure_pursuit,
@@ -206,6 +239,7 @@ PLANS: dict[str, Callable[..., Plan]] = {
     "open-loop": _open_loop,
     "replanning": _replanning,
     "navigation-function": _navigation,
+    "triangulation": _triangulation,
 }
 
 
