@@ -48,7 +48,7 @@ import numpy as np
 from wf_mujoco import scenarios as scenario_lib
 from wf_mujoco.errors import ConfigError, UnknownNameError
 from wf_mujoco.evaluation.records import METRICS, cell_key
-from wf_mujoco.feedback.registry import PD_SYSTEMS, PURSUIT_SYSTEMS, plan_names
+from wf_mujoco.feedback.registry import plan_names, plan_supports
 from wf_mujoco.scenarios.toml_tools import (
     TomlSource,
     as_float,
@@ -291,11 +291,7 @@ def _check_combinations(spec: SuiteSpec, src: TomlSource) -> None:
     for sc_name in spec.scenarios:
         system = scenario_lib.load(sc_name).system
         for i, plan in enumerate(spec.plans):
-            ok = {
-                "pure-pursuit": system.name in PURSUIT_SYSTEMS,
-                "pd": system.name in PD_SYSTEMS,
-            }.get(plan.name, True)
-            if not ok:
+            if not plan_supports(plan.name, system.name):
                 raise src.error(
                     f"plans.{i}.name",
                     f"plan {plan.name!r} cannot drive {sc_name!r} ({system.name}); "

@@ -243,6 +243,19 @@ PLANS: dict[str, Callable[..., Plan]] = {
 }
 
 
+SUPPORTED: dict[str, tuple[str, ...]] = {
+    "pure-pursuit": PURSUIT_SYSTEMS,
+    "pd": PD_SYSTEMS,
+    "navigation-function": NAVIGATION_SYSTEMS,
+    "triangulation": TRIANGULATION_SYSTEMS,
+}
+
+
+def plan_supports(name: str, system_name: str) -> bool:
+    """Whether plan ``name`` can drive the system ``system_name`` (others drive every one)."""
+    return system_name in SUPPORTED.get(name, (system_name,))
+
+
 def plan_names() -> list[str]:
     """Names accepted by :func:`make_plan`."""
     return sorted(PLANS)
