@@ -1,7 +1,7 @@
 """Feedback plans (Section III): π : I → U, batched over worlds.
 
 Navigation functions on grids (Figs. 9–10) and in polygonal workspaces (Fig. 12),
-triangulation vector fields (Fig. 11), the
+triangulation vector fields (Fig. 11), value and policy iteration (III.B), the
 baseline trackers (pure pursuit, PD), open-loop action sequences and replanning; plans
 are built by name with :func:`make_plan`.
 """
@@ -25,23 +25,37 @@ from wf_mujoco.feedback.open_loop import OpenLoop, rest_action
 from wf_mujoco.feedback.registry import make_plan, plan_names
 from wf_mujoco.feedback.trackers import PDTracker, PurePursuit
 from wf_mujoco.feedback.triangulation import TriangulationField, TriangulationPlan
+from wf_mujoco.feedback.value_iteration import (
+    Grid,
+    Outcome,
+    ValueFunction,
+    dijkstra_like,
+    policy_iteration,
+    value_iteration,
+)
 
 __all__ = [
     "ExactCostToGo",
     "FastMarchingCostToGo",
+    "Grid",
     "GridProblem",
     "NavigationFunctionPlan",
     "OpenLoop",
+    "Outcome",
     "PDTracker",
     "Plan",
     "PurePursuit",
     "TriangulationField",
     "TriangulationPlan",
+    "ValueFunction",
     "check_navigation_function",
+    "dijkstra_like",
     "dijkstra_navigation",
     "make_plan",
     "plan_names",
     "policy",
+    "policy_iteration",
     "rest_action",
+    "value_iteration",
     "wavefront",
 ]

@@ -14,7 +14,10 @@
   or its fast-marching approximation (``method = "fast-marching"``), Fig. 12, for the
   double integrator and the cars;
 - ``triangulation``: the constant-per-triangle (``smooth = false``) or blended vector
-  field over a constrained triangulation of the free space, Fig. 11.
+  field over a constrained triangulation of the free space, Fig. 11;
+- ``value-iteration``: the greedy plan of eq. (8) on the cost-to-go G* computed by value
+  iteration with multilinear interpolation, eqs. (9)–(10), for the planar double
+  integrator (parameters ``shape``, ``dt``, ``speed_bound``).
 """
 
 from __future__ import annotations
@@ -232,6 +235,48 @@ def _triangulation(
     return TriangulationPlan(field, system, speed, smooth, **params)
 
 
+VALUE_ITERATION_SYSTEMS = ("double-integrator",)
+
+
+def _value_iteration(
+    scenario,
+    *,
+    shape: tuple[int, ...] = (51, 51, 9, 9),
+    speed_bound: float = 2.0,
+    dt: float = 0.5,
+    tol: float = 1e-6,
+    max_iterations: int = 2000,
+) -> Plan:
+    """III.B: the greedy plan of eq. (8) on G* from value iteration over a (q, v) grid.
+
+    The grid spans the workspace in position and ±``speed_bound`` (or the system's own
+    bounds) in velocity; obstacles are lifted into X (a step ending in collision costs ∞).
+    """
+    from wf_mujoco.feedback.value_iteration import Grid, value_iteration
+
+    system = scenario.system
+    if system.name not in VALUE_ITERATION_SYSTEMS or system.state_dim != 4:
+        raise ConfigError(
+            f"value-iteration plans are built for the planar double integrator (4-D), not "
+            f"{system.name!r}; use 'tracker' (value_iteration() itself takes any system)"
+        )
+    xmin, ymin, xmax, ymax = scenario.workspace.bounds
+    vmax = np.minimum(np.abs(system.state_upper[2:]), speed_bound)
+    grid = Grid(
+        (xmin, ymin, -vmax[0], -vmax[1]), (xmax, ymax, vmax[0], vmax[1]), shape, (False,) * 4
+    )
+    vf = value_iteration(
+        system,
+        grid,
+        dt=dt,
+        goal=scenario.goal,
+        is_free=scenario.is_free,
+        max_iterations=max_iterations,
+        tol=tol,
+    )
+    return vf.policy()
+
+
 PLANS: dict[str, Callable[..., Plan]] = {
     "tracker": _tracker,
     "pure-pursuit": _pure_pursuit,
@@ -240,6 +285,7 @@ PLANS: dict[str, Callable[..., Plan]] = {
     "replanning": _replanning,
     "navigation-function": _navigation,
     "triangulation": _triangulation,
+    "value-iteration": _value_iteration,
 }
 
 
@@ -248,6 +294,7 @@ SUPPORTED: dict[str, tuple[str, ...]] = {
     "pd": PD_SYSTEMS,
     "navigation-function": NAVIGATION_SYSTEMS,
     "triangulation": TRIANGULATION_SYSTEMS,
+    "value-iteration": VALUE_ITERATION_SYSTEMS,
 }
 
 
