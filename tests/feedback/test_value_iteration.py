@@ -19,6 +19,7 @@ from wf_mujoco.feedback.value_iteration import (
     policy_iteration,
     value_iteration,
 )
+from wf_mujoco.planning.steering import dubins_length
 
 
 class Box:
@@ -90,49 +91,6 @@ def test_dijkstra_like_agrees_within_interpolation_error():
 
 
 # --------------------------------------------------------------------- Dubins
-
-
-def _mod(a):
-    return a % (2.0 * math.pi)
-
-
-def dubins_length(start, end, radius):
-    """Shortest Dubins path length: min over LSL, RSR, LSR, RSL, RLR, LRL (Shkel–Lumelsky)."""
-    dx, dy = end[0] - start[0], end[1] - start[1]
-    d = math.hypot(dx, dy) / radius
-    phi = math.atan2(dy, dx)
-    a, b = _mod(start[2] - phi), _mod(end[2] - phi)
-    sa, sb, ca, cb, cab = math.sin(a), math.sin(b), math.cos(a), math.cos(b), math.cos(a - b)
-    best = math.inf
-    p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)  # LSL
-    if p2 >= 0:
-        tmp = math.atan2(cb - ca, d + sa - sb)
-        best = min(best, _mod(-a + tmp) + math.sqrt(p2) + _mod(b - tmp))
-    p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)  # RSR
-    if p2 >= 0:
-        tmp = math.atan2(ca - cb, d - sa + sb)
-        best = min(best, _mod(a - tmp) + math.sqrt(p2) + _mod(-b + tmp))
-    p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)  # LSR
-    if p2 >= 0:
-        p = math.sqrt(p2)
-        tmp = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
-        best = min(best, _mod(-a + tmp) + p + _mod(-b + tmp))
-    p2 = d * d - 2 + 2 * cab - 2 * d * (sa + sb)  # RSL
-    if p2 >= 0:
-        p = math.sqrt(p2)
-        tmp = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
-        best = min(best, _mod(a - tmp) + p + _mod(b - tmp))
-    tmp = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8  # RLR
-    if abs(tmp) <= 1:
-        p = _mod(2 * math.pi - math.acos(tmp))
-        t = _mod(a - math.atan2(ca - cb, d - sa + sb) + p / 2)
-        best = min(best, t + p + _mod(a - b - t + p))
-    tmp = (6 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8  # LRL
-    if abs(tmp) <= 1:
-        p = _mod(2 * math.pi - math.acos(tmp))
-        t = _mod(-a - math.atan2(ca - cb, d + sa - sb) + p / 2)
-        best = min(best, t + p + _mod(b - a - t + p))
-    return best * radius
 
 
 def test_dubins_length_oracle_itself():

@@ -1,0 +1,116 @@
+"""Value iteration against its oracles as the grid is refined (Section III-B).
+
+Prints two tables:
+
+- the 1-D double integrator (q̈ = u, |u| ≤ 1, to the origin): error of G* against the
+  analytic bang-bang minimum time T*(q, v), away from the switching curve;
+- the Dubins car (L = 1 m, φmax = 0.6): G* from four starts against the exact shortest
+  Dubins length into the goal box (the least over its poses) and to its centre pose.
+
+    python scripts/vi_error_tables.py [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import time
+
+import numpy as np
+
+from wf_mujoco import systems
+from wf_mujoco.feedback.value_iteration import Grid, value_iteration
+from wf_mujoco.planning.steering import dubins_length
+
+
+class Box:
+    """A goal region [lo, hi] in X."""
+
+    def __init__(self, lo, hi):
+        self.lo, self.hi = np.asarray(lo, float), np.asarray(hi, float)
+
+    def contains(self, x):
+        return np.all((x >= self.lo) & (x <= self.hi), axis=1)
+
+
+def min_time_double_integrator(q, v):
+    """Bang-bang minimum time to (0, 0) for q̈ = u, |u| ≤ 1."""
+    s = q + v * np.abs(v) / 2.0
+    above = v + 2.0 * np.sqrt(np.maximum(q + v * v / 2.0, 0.0))
+    below = -v + 2.0 * np.sqrt(np.maximum(-q + v * v / 2.0, 0.0))
+    return np.where(s > 0, above, below)
+
+
+def double_integrator_rows(sizes):
+    system = systems.make("double-integrator", dim=1)
+    rows = []
+    for n in sizes:
+        grid = Grid([-2.0, -2.0], [2.0, 2.0], (n, n))
+        h = grid.spacing[1]
+        goal = Box([-2.01 * h] * 2, [2.01 * h] * 2)
+        t0 = time.perf_counter()
+        vf = value_iteration(system, grid, dt=h, actions=[[-1.0], [0.0], [1.0]], goal=goal)
+        seconds = time.perf_counter() - t0
+        p = grid.points()
+        exact = min_time_double_integrator(p[:, 0], p[:, 1])
+        s = p[:, 0] + p[:, 1] * np.abs(p[:, 1]) / 2.0
+        mask = (np.abs(s) > 0.3) & (exact < 2.5) & np.isfinite(vf.values)
+        err = np.abs(vf.values[mask] - exact[mask])
+        rows.append({"grid": f"{n}x{n}", "cell": h, "points": int(mask.sum()),
+                     "max_error_s": float(err.max()), "mean_error_s": float(err.mean()),
+                     "seconds": seconds})  # fmt: skip
+    return rows
+
+
+DUBINS_STARTS = [(-3.0, 0.0, 0.0), (-2.5, 1.5, 0.0), (-2.0, -2.0, 1.0), (0.0, 2.5, math.pi / 2)]
+
+
+def dubins_rows(shapes, goal=(0.4, 0.3)):
+    system = systems.make("dubins", wheelbase=1.0, phi_max=0.6)
+    r = system.turning_radius
+    p, hh = goal
+    poses = list(itertools.product(*(np.linspace(-w, w, 5) for w in (p, p, hh))))
+    rows = []
+    for shape in shapes:
+        grid = Grid.for_system(system, shape, lower=(-6, -6, None), upper=(6, 6, None))
+        dt = grid.spacing[2] * r
+        t0 = time.perf_counter()
+        vf = value_iteration(system, grid, dt=dt, goal=Box([-p, -p, -hh], [p, p, hh]), tol=1e-6)
+        seconds = time.perf_counter() - t0
+        for start in DUBINS_STARTS:
+            g = float(vf(np.array([start]))[0])
+            box = min(dubins_length(start, pose, r) for pose in poses)
+            rows.append({"grid": "x".join(map(str, shape)), "start": start, "G": g,
+                         "into_box": box, "to_centre": dubins_length(start, (0, 0, 0), r),
+                         "seconds": seconds})  # fmt: skip
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    di = double_integrator_rows((21, 41, 81, 161))
+    du = dubins_rows(((31, 31, 18), (61, 61, 36)))
+    if args.json:
+        print(json.dumps({"double_integrator": di, "dubins": du}))
+        return
+    print("double integrator, |G* − T*| [s] away from the switching curve")
+    for row in di:
+        print(
+            f"  {row['grid']:>8}  cell {row['cell']:.3f}  max {row['max_error_s']:.3f}  "
+            f"mean {row['mean_error_s']:.3f}  ({row['points']} points, {row['seconds']:.2f} s)"
+        )
+    print("Dubins car: G* against the exact lengths into the goal box and to its centre [m]")
+    for row in du:
+        print(
+            f"  {row['grid']:>9}  start {tuple(round(v, 2) for v in row['start'])}  "
+            f"G* {row['G']:.2f}  into box {row['into_box']:.2f}  to centre "
+            f"{row['to_centre']:.2f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
