@@ -30,6 +30,10 @@ class Plan(ABC):
     def reset(self, batch: int = 1) -> None:  # noqa: B027 - stateless plans need nothing
         """Forget any internal state (counters, progress along a path) for ``batch`` worlds."""
 
+    def attach(self, filt) -> None:  # noqa: B027 - plans on the estimate need nothing
+        """Called by the executors after the filter's reset: a plan over the whole I-state
+        (eq. (14)), not only the estimate ``eta``, keeps ``filt`` to read it."""
+
     @abstractmethod
     def action(self, eta: np.ndarray, t: float) -> np.ndarray:
         """Actions ``(B, m)`` for information states ``eta`` ``(B, n)`` at time ``t`` [s]."""

@@ -29,7 +29,11 @@
   iteration with multilinear interpolation, eqs. (9)–(10), for the planar double
   integrator, the cars, the differential drive and the lander (parameters ``cells``,
   ``dt``, ``speed_bound``, ``stage_cost``, ``tol``, ``max_iterations``,
-  ``collision_resolution``, ``dtype``, ``threads``, ``hold``).
+  ``collision_resolution``, ``dtype``, ``threads``, ``hold``);
+- ``localize``: a plan over the particle filter's whole posterior (Section IV): while it
+  has several modes, drive to the nearest place where they predict different readings,
+  then commit to ``task`` (a plan name, default ``tracker``, with ``task_params``) built
+  from the winning mode (parameters of :class:`~wf_mujoco.sensing.localize.Localize`).
 """
 
 from __future__ import annotations
@@ -346,6 +350,31 @@ def _trajopt(scenario, **params: Any) -> Plan:
     return trajopt_plan(scenario, **params)
 
 
+def _localize(
+    scenario, *, task: str = "tracker", task_params: dict | None = None, **params: Any
+) -> Plan:
+    """IV: resolve an ambiguous posterior (particle filter) first, then run ``task``."""
+    import dataclasses
+
+    from wf_mujoco.sensing.localize import Localize
+
+    if task == "localize" or task not in PLANS:
+        raise ConfigError(
+            f"plan 'localize': task {task!r} is not a plan to commit to; use one of "
+            f"{', '.join(n for n in plan_names() if n != 'localize')}"
+        )
+    task_params = dict(task_params or {})
+
+    def commit(state: np.ndarray) -> Plan:
+        # The task plan starts from the committed mode, as if it were the scenario's start.
+        return make_plan(task, dataclasses.replace(scenario, start=state), **task_params)
+
+    if scenario.system.name in PURSUIT_SYSTEMS:
+        defaults = _pursuit_defaults(scenario)
+        params = {"lookahead": defaults["lookahead"], "speed": defaults["speed"]} | params
+    return Localize(scenario, commit, **params)
+
+
 PLANS: dict[str, Callable[..., Plan]] = {
     "tracker": _tracker,
     "pure-pursuit": _pure_pursuit,
@@ -358,6 +387,7 @@ PLANS: dict[str, Callable[..., Plan]] = {
     "pipeline": _pipeline,
     "trajopt": _trajopt,
     "value-iteration": _value_iteration,
+    "localize": _localize,
 }
 
 
@@ -367,6 +397,7 @@ SUPPORTED: dict[str, tuple[str, ...]] = {
     "navigation-function": NAVIGATION_SYSTEMS,
     "triangulation": TRIANGULATION_SYSTEMS,
     "value-iteration": VALUE_ITERATION_SYSTEMS,
+    "localize": PURSUIT_SYSTEMS,
 }
 
 

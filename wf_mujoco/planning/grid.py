@@ -80,7 +80,7 @@ def grid_path(
         goal = np.array([scenario.goal.center[ix], scenario.goal.center[iy]])
     goal = np.asarray(goal, dtype=float)
     s_cell, g_cell = (_nearest_free(free, xs, ys, p) for p in (start, goal))
-    graph = _grid_graph(free, res)
+    graph = grid_graph(free, res)
     ny_ = free.shape[1]
     s_idx, g_idx = s_cell[0] * ny_ + s_cell[1], g_cell[0] * ny_ + g_cell[1]
     dist, pred = dijkstra(graph, indices=s_idx, return_predecessors=True)
@@ -120,7 +120,7 @@ def _nearest_free(free: np.ndarray, xs: np.ndarray, ys: np.ndarray, p: np.ndarra
     return int(i[k]), int(j[k])
 
 
-def _grid_graph(free: np.ndarray, res: float) -> csr_array:
+def grid_graph(free: np.ndarray, res: float) -> csr_array:
     """Sparse graph of 8-connected free cells; diagonals only where both sides are free."""
     nx_, ny_ = free.shape
     ci, cj = np.nonzero(free)

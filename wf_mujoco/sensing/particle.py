@@ -92,12 +92,21 @@ class ParticleFilter(Filter):
             particles cannot hold a sharp likelihood; tempering throws away part of such
             an update instead of all but the nearest particle.
         reject_collisions: particles in collision with the map get weight 0.
+        recovery: ``(α_slow, α_fast)`` of augmented MCL (Thrun, Burgard & Fox 2005,
+            Table 8.3): short- and long-term averages of the readings' likelihood; at
+            each resampling a share max(0, 1 − w_fast / w_slow), at most
+            ``max_injection``, of the cloud is drawn afresh from the free space, so a
+            cloud that has lost the robot (a wrong twin in a symmetric map) recovers
+            once the readings contradict it. None: plain SIR.
+        max_injection: the largest fresh share per resampling; a cloud replaced wholesale
+            at every step could never gather on the fresh particles that fit.
 
     Attributes:
         particles: ``(B, N, n)``; weights: ``(B, N)``, each row summing to 1;
         ess: ``(B,)`` effective sample sizes after the last weighting;
         temper: ``(B,)`` the last update's likelihood exponents β (1: untempered);
         resamples: ``(B,)`` how many times each world's cloud was resampled;
+        injected: ``(B,)`` the share of fresh particles the last update asked for;
         covariance: ``(B, n, n)`` of the cloud (angles about their circular mean).
     """
 
@@ -134,6 +143,8 @@ class ParticleFilter(Filter):
         outlier: float = 0.05,
         min_ess: float = 0.5,
         reject_collisions: bool = True,
+        recovery: tuple[float, float] | None = (0.001, 0.1),
+        max_injection: float = 0.2,
     ):
         if resample not in RESAMPLERS:
             raise ConfigError(
@@ -153,6 +164,13 @@ class ParticleFilter(Filter):
             raise ConfigError(f"ess_threshold={ess_threshold!r} is invalid; choose 0 < it ≤ 1")
         if not 0.0 <= min_ess < 1.0:
             raise ConfigError(f"min_ess={min_ess!r} is invalid; choose 0 ≤ min_ess < 1")
+        if recovery is not None and not 0.0 < recovery[0] < recovery[1] <= 1.0:
+            raise ConfigError(
+                f"recovery={recovery!r} is invalid; choose (α_slow, α_fast) with "
+                "0 < α_slow < α_fast ≤ 1, or None"
+            )
+        if not 0.0 < max_injection <= 1.0:
+            raise ConfigError(f"max_injection={max_injection!r} is invalid; choose 0 < it ≤ 1")
         if not 0.0 <= outlier < 1.0:
             raise ConfigError(f"outlier={outlier!r} is invalid; choose 0 ≤ outlier < 1")
         self.scenario = scenario
@@ -178,6 +196,8 @@ class ParticleFilter(Filter):
         self.outlier = float(outlier)
         self.min_ess = float(min_ess)
         self.reject_collisions = bool(reject_collisions)
+        self.recovery = None if recovery is None else tuple(float(a) for a in recovery)
+        self.max_injection = float(max_injection)
         self._angles = np.zeros(self.n, dtype=bool)
         self._angles[list(self.system.angle_indices)] = True
         self.rng = np.random.default_rng(seed)
@@ -221,6 +241,9 @@ class ParticleFilter(Filter):
         self.ess = np.full(batch, float(N))
         self.resamples = np.zeros(batch, dtype=int)
         self.temper = np.ones(batch)
+        # log w_slow, log w_fast of augmented MCL; NaN until the first reading.
+        self._log_avg = np.full((batch, 2), np.nan)
+        self.injected = np.zeros(batch)
         return self._summarise()
 
     # ------------------------------------------------------------------- step
@@ -265,9 +288,31 @@ class ParticleFilter(Filter):
         with np.errstate(invalid="ignore"):  # −inf prior × finite likelihood stays −inf
             self.weights = _normalised(prior + self.temper[:, None] * loglik)
         self.ess = 1.0 / (self.weights**2).sum(axis=1)
-        if (self.ess < self.ess_threshold * N).any():
-            self._resample_all()
+        inject = self._injection(prior, loglik)
+        if (self.ess < self.ess_threshold * N).any() or (inject > 0).any():
+            self._resample_all(inject)
         return self._summarise()
+
+    def _injection(self, prior: np.ndarray, loglik: np.ndarray) -> np.ndarray:
+        """``(B,)`` share of fresh particles: max(0, 1 − w_fast / w_slow) (augmented MCL),
+        at most ``max_injection``.
+
+        w_avg = Σ w p(y | x) is the mean likelihood of the readings under the prior
+        cloud; w_slow and w_fast follow it with rates α_slow ≪ α_fast, in logs.
+        """
+        if self.recovery is None:
+            return np.zeros(len(prior))
+        with np.errstate(divide="ignore"):  # particles in collision have weight 0
+            log_avg = _logsumexp(np.log(_normalised(prior)) + loglik)
+        first = np.isnan(self._log_avg[:, 0])
+        self._log_avg[first] = log_avg[first, None]
+        for j, alpha in enumerate(self.recovery):
+            self._log_avg[:, j] = np.logaddexp(
+                np.log1p(-alpha) + self._log_avg[:, j], np.log(alpha) + log_avg
+            )
+        share = 1.0 - np.exp(self._log_avg[:, 1] - self._log_avg[:, 0])
+        self.injected = np.clip(share, 0.0, self.max_injection)
+        return self.injected
 
     def _tempering(self, prior: np.ndarray, loglik: np.ndarray) -> np.ndarray:
         """``(B,)`` exponents β ∈ (0, 1] of the likelihood g: the largest whose
@@ -320,12 +365,16 @@ class ParticleFilter(Filter):
                 need = max(need, int(np.ceil(size)))
         return min(need, self.max_count)
 
-    def _resample_all(self) -> None:
-        """Resample every world's cloud to :meth:`kld_size` particles, weights 1/N."""
+    def _resample_all(self, inject: np.ndarray | None = None) -> None:
+        """Resample every world's cloud to :meth:`kld_size` particles, weights 1/N; a
+        share ``inject`` ``(B,)`` of them drawn afresh from the free space."""
         size = self.kld_size()
         out = np.empty((len(self.weights), size, self.n))
         for b, w in enumerate(self.weights):
             out[b] = self.particles[b, self._draw(w, size)]
+            fresh = 0 if inject is None else int(self.rng.binomial(size, inject[b]))
+            if fresh:
+                out[b, self.rng.choice(size, fresh, replace=False)] = self._free_states(fresh)
         self.particles = out
         self.weights = np.full((len(out), size), 1.0 / size)
         self.resamples += 1

@@ -214,6 +214,7 @@ def execute_batch(
     plan.reset(B)
     times[:, 0], states[:, 0], obs[:, 0] = worlds.time, worlds.state(), worlds.observe()
     filt.reset(np.tile(scenario.start, (B, 1)), prior_cov)
+    plan.attach(filt)
     estimates[:, 0] = filt.update(None, obs[:, 0], states[:, 0])
     eta = estimates[:, 0].copy()  # each world's latest information state
     diag.filter_step(system, filt, states[:, 0], estimates[:, 0], np.arange(B))

@@ -242,6 +242,7 @@ def execute(
         plan.reset(1)
         times[0], states[0], obs[0] = world.time, world.state(), world.observe()
         filt.reset(scenario.start[None], prior_cov)
+        plan.attach(filt)
         estimates[0] = filt.update(None, obs[0][None], states[0][None])[0]
         diag.filter_step(system, filt, states[:1], estimates[:1], every)
     except Exception as exc:  # a world that cannot even start is a diverged rollout
