@@ -250,10 +250,12 @@ def _existing_db(path: str):
 def _suite_list(args: argparse.Namespace) -> None:
     from wf_mujoco.evaluation.spec import load_suite, suite_names
 
-    for name in suite_names():
+    names = suite_names()
+    width = max(map(len, names), default=0)
+    for name in names:
         spec = load_suite(name)
         print(
-            f"{name:<8} {spec.total:>6} rollouts in {len(spec.cells()):>4} cells  "
+            f"{name:<{width}} {spec.total:>6} rollouts in {len(spec.cells()):>4} cells  "
             f"{' '.join(spec.description.split())[:70]}"
         )
 

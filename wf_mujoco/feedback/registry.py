@@ -120,7 +120,10 @@ def _pursuit_defaults(scenario) -> dict[str, float]:
     else:
         speed = 0.8 * system.speed_max
         scale = 1.0 * _turning_radius(system)
-    return {"lookahead": float(scale), "speed": float(speed), "goal_tolerance": float(min(tol))}
+    # Stop halfway into the goal's tolerance: stopping on its boundary leaves an estimate
+    # a few millimetres off outside the goal for good.
+    stop = 0.5 * float(min(tol))
+    return {"lookahead": float(scale), "speed": float(speed), "goal_tolerance": stop}
 
 
 def _pd(scenario, **params: Any) -> Plan:

@@ -1,10 +1,14 @@
 """Sensing (Section IV): information states and the filters κ that update them.
 
 Filters built by name for a world's sensors (:func:`make_filter`: perfect state, the
-Kalman filter, filterpy's EKF and UKF, a particle filter) with NEES/NIS consistency
-checks; the I-space framework in small discrete worlds (history and counter I-states,
-:func:`run_discrete`); grid exploration with a partial-map I-state (Fig. 14); gap
-navigation trees (Figs. 15–16).
+Kalman filter, filterpy's EKF and UKF, a particle filter, the full-history I-state with
+its full-information estimate) with NEES/NIS consistency checks; the I-space framework
+in small discrete worlds (history and counter I-states, :func:`run_discrete`); grid
+exploration with a partial-map I-state (Fig. 14); gap navigation trees (Figs. 15–16).
+
+``FullHistoryFilter`` is :class:`wf_mujoco.sensing.history.HistoryFilter`, the history
+I-state of the MuJoCo loop; ``HistoryFilter`` here is the discrete one of
+:mod:`wf_mujoco.sensing.istate`.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from wf_mujoco.sensing.gap_tree import (
     explore_polygon,
     random_polygon,
 )
+from wf_mujoco.sensing.history import HistoryFilter as FullHistoryFilter
 from wf_mujoco.sensing.istate import (
     CounterFilter,
     HistoryFilter,
@@ -53,6 +58,7 @@ __all__ = [
     "ExtendedKalman",
     "Filter",
     "FrontierPlan",
+    "FullHistoryFilter",
     "GapNavigationFilter",
     "GapNavigationTree",
     "HistoryFilter",

@@ -61,7 +61,8 @@ class Localize(Plan):
         margin: clearance [m] beyond the robot's half width kept under every hypothesis.
         distinct: how many σ two predicted readings must differ by to tell them apart.
         rays: how many components must differ for two hypotheses to be told apart.
-        min_weight: modes lighter than this are ignored.
+        min_weight: modes lighter than this are ignored; a lighter twin may still be the
+            true pose, so it is small.
         max_hypotheses: at most this many of the heaviest modes are planned for.
         cluster_radius: radius [m] of a mode (and the heading radius, rad).
         dwell: time [s] to wait at the start and at each informative place, so that the
@@ -84,7 +85,7 @@ class Localize(Plan):
         margin: float = 0.1,
         distinct: float = 4.0,
         rays: int = 3,
-        min_weight: float = 0.05,
+        min_weight: float = 0.005,
         max_hypotheses: int = 4,
         cluster_radius: float = 0.5,
         dwell: float = 1.0,
@@ -143,6 +144,7 @@ class Localize(Plan):
         self._pose: list[np.ndarray | None] = [None] * batch
         self._modes = np.zeros(batch, dtype=int)
         self._wait = np.full(batch, -np.inf)
+        self._arrived = np.zeros(batch, dtype=bool)
         self.events: list[LocalizeEvent] = []
 
     def action(self, eta: np.ndarray, t: float) -> np.ndarray:
@@ -173,9 +175,12 @@ class Localize(Plan):
         ref = self._follow(b, modes) if self._tracker[b] is not None else None
         if ref is None or len(modes) > self._modes[b]:
             # A decision point: settled, arrived and waited, or the mode steered by is
-            # gone. Weight gained between decision points is not trusted: modes that
-            # read alike drift apart in weight by resampling alone.
-            if modes[0][0] >= self.confidence:
+            # gone. A heavy mode is trusted only after the readings of an informative
+            # place, or when no other mode is left: modes that read alike drift apart
+            # in weight by resampling alone.
+            evidence = self._arrived[b] or len(modes) == 1
+            self._arrived[b] = False
+            if modes[0][0] >= self.confidence and evidence:
                 self._commit(b, modes, t)
                 return self._task[b].action(eta[None], t)[0]
             ref = 0
@@ -187,6 +192,7 @@ class Localize(Plan):
         if np.hypot(*(pose[[ix, iy]] - self._end[b])) <= max(self.spacing, 0.1):
             self.events.append(LocalizeEvent(b, t, "arrived", len(modes), "waiting"))
             self._tracker[b] = None
+            self._arrived[b] = True
             self._wait[b] = t + self.dwell
             return self._rest
         return self._tracker[b].action(pose[None], t)[0]

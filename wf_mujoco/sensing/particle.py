@@ -82,7 +82,8 @@ class ParticleFilter(Filter):
         resample: ``"systematic"``, ``"stratified"`` or ``"residual"`` (filterpy).
         ess_threshold: resample when N_eff < ess_threshold · N, in (0, 1].
         process_sigma: ``(n,)`` σ of the noise added to each particle per period.
-        seed: seeds the filter's Generator (re-seeded at every ``reset``).
+        seed: seeds the filter's Generator (an int or a SeedSequence; re-seeded at every
+            ``reset``). ``make_filter`` derives it from the world's seeds.
         global_init: spread the initial particles over the free space (else sample the
             Gaussian prior given to ``reset``).
         outlier: the uniform share of each rangefinder's likelihood over [0, range_max].

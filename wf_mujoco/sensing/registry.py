@@ -9,6 +9,9 @@ Names:
   components its state predicts (gps, compass, gyro, velocimeter, hitch encoders,
   rangefinders against the scenario's map; differential-drive wheel encoders as
   odometry);
+- ``history``: the full-history I-state η_k of eq. (12), estimated by full information
+  (the MAP trajectory, moving-horizon over ``window`` stages), wherever the EKF works and
+  with its measurement model, noise and process noise;
 - ``particle``: a particle filter for global localisation (rangefinders in a known map);
 - ``sensor-feedback``: the reactive I-state η = y (Section IV-A), each reading placed as
   the state component it measures, with no model and no memory.
@@ -31,6 +34,7 @@ from scipy.special import gammaln
 
 from wf_mujoco.errors import ConfigError, UnknownNameError
 from wf_mujoco.sensing.base import Filter, PerfectState
+from wf_mujoco.sensing.history import HistoryFilter
 from wf_mujoco.sensing.kalman import LinearKalman
 from wf_mujoco.sensing.measurement import MeasurementModel, RangeMap, predictable
 from wf_mujoco.sensing.nonlinear import (
@@ -305,6 +309,9 @@ def _particle(
     if process_sigma is None and process_noise is None and gap is None:
         process_sigma = ParticleFilter.default_process_sigma(system, dt)
     Q = _process(system, dt, process_sigma, process_noise, gap)
+    if "seed" not in params:
+        # Its own stream of the rollouts' seeds: rollouts differ, and the same seeds repeat.
+        params["seed"] = np.random.SeedSequence([*getattr(world, "seeds", (0,)), 0x5EED])
     return ParticleFilter(
         world.scenario,
         dt,
@@ -321,6 +328,7 @@ FILTERS: dict[str, Callable[..., Filter]] = {
     "kalman": _kalman,
     "ekf": _nonlinear(ExtendedKalman, "ekf"),
     "ukf": _nonlinear(UnscentedKalman, "ukf"),
+    "history": _nonlinear(HistoryFilter, "history"),
     "particle": _particle,
     "sensor-feedback": lambda world, **params: SensorFeedback(
         world.scenario.system, world.observation_names, **params

@@ -71,6 +71,7 @@ class BatchedWorlds:
     ):
         self.scenario = scenario
         self.nsim = len(seeds)
+        self.seeds = tuple(int(s) for s in seeds)  # what a filter's random draws are seeded from
         streams = [np.random.SeedSequence(s).spawn(3) for s in seeds]
         self._init_rng = [np.random.default_rng(s[1]) for s in streams]
         self._noise_rng = [np.random.default_rng(s[2]) for s in streams]

@@ -199,6 +199,7 @@ class TrueWorld:
         world_model: WorldModel | None = None,
     ):
         self.scenario = scenario
+        self.seeds = (seed,)  # what a filter's own random draws are seeded from
         streams = np.random.SeedSequence(seed).spawn(3)
         self._init_rng = np.random.default_rng(streams[1])
         self._noise_rng = np.random.default_rng(streams[2])
