@@ -10,6 +10,7 @@ from wf_mujoco.errors import ConfigError
 from wf_mujoco.evaluation.spec import load_suite, resolve_filter
 from wf_mujoco.sensing import make_filter
 from wf_mujoco.sensing.sensor_feedback import SensorFeedback
+from wf_mujoco.sim.run import run_rollout
 from wf_mujoco.sim.world import TrueWorld
 
 
@@ -47,3 +48,17 @@ def test_the_ispaces_suite_compares_information_states():
     assert set(spec.filters) == {"perfect", "sensor-feedback", "estimate"}
     assert resolve_filter("estimate", systems.make("dubins")) == "ukf"
     assert resolve_filter("estimate", systems.make("lander")) == "kalman"
+
+
+@pytest.mark.parametrize("name", ["bug-trap", "canyon-landing", "dubins-corridor"])
+def test_the_tracker_on_raw_readings_reaches_the_goal_when_they_measure_the_state(name):
+    """Section IV-A: when y measures the whole state (GPS and velocimeter for the puck and
+    the lander, GPS and compass for the car), η = y is x up to the sensor noise, and the
+    tracker that succeeds on x succeeds on y. At the nominal σ (2 cm, 2 cm/s, 0.01 rad)
+    it used to collide: a reading that fell behind the tracker's progress made it skip
+    to the next corner of its path and cut across the wall."""
+    run = run_rollout(scenarios.load(name), plan="tracker", filter="sensor-feedback", seed=1)
+    rollout = run.rollout
+    assert rollout.status == "goal", rollout.reason
+    error = np.abs(rollout.estimates - rollout.states)[1:-1]  # the last η is not filtered
+    assert 0.005 < np.median(error[:, :2]) < 0.05  # η is the noisy reading, not x

@@ -28,19 +28,35 @@ class _PathProgress:
         self.s = np.zeros(batch)
 
     def project(self, p: np.ndarray, window: float) -> np.ndarray:
-        """Arc length of the closest path point to ``p`` ``(B, 2)`` within ``window`` ahead."""
+        """Arc length of the closest path point to ``p`` ``(B, 2)`` within ``window`` ahead.
+
+        The candidates are the points of the path piece [s, s + window] (s the current
+        progress): each segment's parameter is clamped to its part of that piece, so the
+        segment under the robot always offers a point (at s itself when ``p`` lies
+        behind s). Discarding such a segment instead, as an unclamped projection would,
+        leaves only later segments as candidates and moves the progress to the next
+        corner ahead whenever ``p`` falls even a little behind s, as every noisy position
+        reading does now and then; the progress then skips up to ``window`` in one step.
+        """
         a, b = self.points[:-1], self.points[1:]
         d = b - a
         L2 = np.maximum((d * d).sum(-1), 1e-12)
-        t = np.clip(((p[:, None, :] - a[None]) * d[None]).sum(-1) / L2[None], 0.0, 1.0)
+        length = np.maximum(self.seg_len, 1e-12)[None]
+        start = self.cum[:-1][None]
+        lo, hi = self.s[:, None], self.s[:, None] + window
+        # Each segment's share of [lo, hi] as parameters t ∈ [t_lo, t_hi] ⊂ [0, 1].
+        t_lo = np.clip((lo - start) / length, 0.0, 1.0)
+        t_hi = np.clip((hi - start) / length, 0.0, 1.0)
+        overlaps = (self.cum[1:][None] >= lo - 1e-9) & (start <= hi)
+        t = ((p[:, None, :] - a[None]) * d[None]).sum(-1) / L2[None]
+        t = np.minimum(np.maximum(t, t_lo), t_hi)
         closest = a[None] + t[..., None] * d[None]
         dist = np.linalg.norm(p[:, None, :] - closest, axis=-1)
-        s_all = self.cum[:-1][None] + t * self.seg_len[None]
-        ahead = (s_all >= self.s[:, None] - 1e-9) & (s_all <= self.s[:, None] + window)
-        dist = np.where(ahead, dist, np.inf)
+        dist = np.where(overlaps, dist, np.inf)
         k = np.argmin(dist, axis=1)
-        found = np.isfinite(dist[np.arange(len(p)), k])
-        s_new = np.where(found, s_all[np.arange(len(p)), k], self.s)
+        rows = np.arange(len(p))
+        found = np.isfinite(dist[rows, k])
+        s_new = np.where(found, start[0, k] + t[rows, k] * self.seg_len[k], self.s)
         self.s = np.maximum(self.s, s_new)
         return self.s
 
