@@ -7,6 +7,7 @@ import pytest
 
 from wf_mujoco import scenarios
 from wf_mujoco.feedback import OpenLoop, Plan, make_plan, rest_action
+from wf_mujoco.geometry import GoalRegion
 from wf_mujoco.sensing.base import PerfectState
 from wf_mujoco.sim.executor import Rollout, execute
 from wf_mujoco.sim.model_world import ModelWorld
@@ -54,7 +55,11 @@ def test_open_loop_replays_the_tracker_exactly_on_the_model():
     plan = make_plan("open-loop", sc)
     r = execute(ModelWorld(sc), plan, PerfectState())
     assert r.success
-    np.testing.assert_array_equal(r.states, plan.reference)
+    # The plan was recorded until halfway into the goal's tolerance: the replay enters
+    # the goal on the way, along exactly the recorded states.
+    np.testing.assert_array_equal(r.states, plan.reference[: len(r.states)])
+    g = sc.goal
+    assert GoalRegion(g.center, 0.5 * g.tolerance, g.angle_indices).contains(plan.reference[-1])
 
 
 def test_clipped_actions_are_counted_as_constraint_violations():

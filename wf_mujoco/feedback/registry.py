@@ -142,11 +142,18 @@ def _tracker(scenario, **params: Any) -> Plan:
 
 
 def _open_loop(scenario, **params: Any) -> Plan:
+    import dataclasses
+
+    from wf_mujoco.geometry import GoalRegion
     from wf_mujoco.sensing.base import PerfectState
     from wf_mujoco.sim.executor import execute
     from wf_mujoco.sim.model_world import ModelWorld
 
-    world = ModelWorld(scenario)
+    # Recorded until the model is halfway into the goal's tolerance, not on its boundary,
+    # which the true world would miss by any drift at all.
+    goal = scenario.goal
+    inner = GoalRegion(goal.center, 0.5 * goal.tolerance, goal.angle_indices)
+    world = ModelWorld(dataclasses.replace(scenario, goal=inner))
     rollout = execute(world, _tracker(scenario, **params), PerfectState())
     return OpenLoop(
         rollout.actions,
