@@ -18,6 +18,7 @@ prints what each step decides, measured:
    first, then commit), with open loop and the true state as references.
 
     python scripts/five_step_design.py                 # 3 seeds per plan, ~3 min
+    python scripts/five_step_design.py --seeds 10 --start-error 0.3
     python scripts/five_step_design.py --seeds 1 --horizon 30
 """
 
@@ -34,6 +35,7 @@ from wf_mujoco.feedback import make_plan
 from wf_mujoco.sensing import make_filter
 from wf_mujoco.sim.executor import execute
 from wf_mujoco.sim.gap import format_gap, measure_gap
+from wf_mujoco.sim.mismatch import MismatchSpec
 from wf_mujoco.sim.world import TrueWorld, build_world_model
 
 SCENARIO = "symmetric-room"
@@ -149,8 +151,12 @@ def step4(sc) -> None:
     )
 
 
-def step5(sc, seeds: int, horizon: float) -> None:
-    print("Step 5 - plans over I, executed in MuJoCo")
+def step5(sc, seeds: int, horizon: float, start_error: float) -> None:
+    print(
+        f"Step 5 - plans over I, executed in MuJoCo (start known to σ = {start_error:g} m, "
+        f"{0.1 * start_error:g} rad)"
+    )
+    spec = MismatchSpec.parse([f"initial_state_error=fixed:{start_error:g}"])
     cases = [
         ("tracker", "perfect", "the true state (a reference, not available)"),
         ("open-loop", "counter", "the counter I-space: actions by time"),
@@ -161,7 +167,7 @@ def step5(sc, seeds: int, horizon: float) -> None:
     for plan_name, filter_name, what in cases:
         outcomes, times, errors = [], [], []
         for seed in range(seeds):
-            world = TrueWorld(sc, seed=seed)
+            world = TrueWorld(sc, mismatch=spec, seed=seed)
             plan = make_plan(plan_name, sc)
             if filter_name == "particle":
                 filt = make_filter("particle", world, seed=seed)
@@ -185,13 +191,20 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3, help="rollouts per plan")
     parser.add_argument("--horizon", type=float, default=60.0, help="rollout horizon [s]")
     parser.add_argument("--seed", type=int, default=0, help="seed of the model-gap samples")
+    parser.add_argument(
+        "--start-error",
+        type=float,
+        default=0.3,
+        help="σ of the true start's error [m] (and a tenth of it in rad); the open-loop "
+        "plan and the tracker's path assume the scenario's start",
+    )
     args = parser.parse_args()
     sc = scenarios.load(SCENARIO)
     step1(sc)
     step2(sc, np.random.default_rng(args.seed))
     step3(sc)
     step4(sc)
-    step5(sc, args.seeds, args.horizon)
+    step5(sc, args.seeds, args.horizon, args.start_error)
 
 
 if __name__ == "__main__":

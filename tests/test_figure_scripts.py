@@ -33,3 +33,18 @@ def test_figure_script_writes_pngs(script, tmp_path):
     )
     pngs = list(tmp_path.glob("*.png"))
     assert pngs and all(p.stat().st_size > 10_000 for p in pngs)
+
+
+@pytest.mark.slow
+def test_five_step_design_script_goes_through_every_step():
+    out = subprocess.run(
+        [sys.executable, str(SCRIPTS / "five_step_design.py"), "--seeds", "1", "--horizon", "25"],
+        check=True,
+        capture_output=True,
+        text=True,
+        env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin"},
+        timeout=600,
+    ).stdout
+    for step in range(1, 6):
+        assert f"Step {step} - " in out
+    assert "localize   particle      1.00" in out

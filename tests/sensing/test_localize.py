@@ -10,7 +10,7 @@ from wf_mujoco.angles import wrap_angle
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback import make_plan
 from wf_mujoco.sensing.consistency import simulate_matched
-from wf_mujoco.sensing.localize import informative_place
+from wf_mujoco.sensing.localize import aliases, informative_place, pose_grid
 from wf_mujoco.sensing.measurement import MeasurementModel, RangeMap
 from wf_mujoco.sensing.particle import ParticleFilter
 from wf_mujoco.sim.run import run_rollout
@@ -70,6 +70,26 @@ def test_informative_place_tells_the_twins_apart_and_is_free_under_both(room, st
     z0 = model.predict(np.array([poses[0], poses[1]]))
     if (np.abs(z0[0] - z0[1]) > 4 * 0.3).sum() < 3:
         assert len(path) > 2
+
+
+@pytest.mark.parametrize(
+    ("pose", "expected"), [((6.5, 1.5, 0.0), 2), ((5.0, 1.2, 1.0), 2), ((9.5, 1.0, 0.0), 1)]
+)
+def test_aliases_are_the_pose_and_its_twin_until_the_pillar_is_in_range(room, pose, expected):
+    """One-shot grid localisation: the readings of a pose are explained equally well by
+    its half-turned twin, and only there, while the pillar is out of range."""
+    sc, model = room
+    pose = np.array(pose)
+    pf = ParticleFilter(sc, 0.05, model, 0.3)
+    pf.reset(pose[None])
+    pf.update(None, model.predict(pose[None]))
+    found, best = aliases(pf, pose_grid(sc, 0.2, 36), slack=3.0)
+    assert len(found) == expected
+    near = [min(np.hypot(*(f[:2] - x[:2])) for f in found) for x in (pose, twin(pose))]
+    assert near[0] < 0.2
+    if expected == 2:
+        assert near[1] < 0.2
+    assert best <= pf.log_likelihood(pose[None])[0] + 1e-9  # the exact pose is the best
 
 
 def test_identical_hypotheses_cannot_be_told_apart(room):

@@ -32,8 +32,9 @@
   ``collision_resolution``, ``dtype``, ``threads``, ``hold``);
 - ``localize``: a plan over the particle filter's whole posterior (Section IV): while it
   has several modes, drive to the nearest place where they predict different readings,
-  then commit to ``task`` (a plan name, default ``tracker``, with ``task_params``) built
-  from the winning mode (parameters of :class:`~wf_mujoco.sensing.localize.Localize`).
+  then commit to ``task`` (a plan name, default ``replanning``: it re-plans should the
+  estimate jump after the commit; with ``task_params``) built from the winning mode
+  (parameters of :class:`~wf_mujoco.sensing.localize.Localize`).
 """
 
 from __future__ import annotations
@@ -361,7 +362,7 @@ def _trajopt(scenario, **params: Any) -> Plan:
 
 
 def _localize(
-    scenario, *, task: str = "tracker", task_params: dict | None = None, **params: Any
+    scenario, *, task: str = "replanning", task_params: dict | None = None, **params: Any
 ) -> Plan:
     """IV: resolve an ambiguous posterior (particle filter) first, then run ``task``."""
     import dataclasses

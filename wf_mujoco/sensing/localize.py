@@ -68,6 +68,10 @@ class Localize(Plan):
         dwell: time [s] to wait at the start and at each informative place, so that the
             filter takes in the readings, before deciding again.
         lookahead, speed: the pure-pursuit tracker driving to a place [m, m/s].
+        slack: poses whose readings' log-likelihood is within this many nats of the best
+            one on a grid over the free space are aliases (hypotheses the filter's cloud
+            may have missed).
+        headings: headings of that grid (its positions are ``spacing`` apart).
 
     Attributes:
         events: the :class:`LocalizeEvent` log of every world since the last reset.
@@ -91,6 +95,8 @@ class Localize(Plan):
         dwell: float = 1.0,
         lookahead: float = 0.5,
         speed: float = 0.3,
+        slack: float = 3.0,
+        headings: int = 36,
     ):
         system = scenario.system
         if system.heading_index is None:
@@ -107,6 +113,8 @@ class Localize(Plan):
             "max_hypotheses": isinstance(max_hypotheses, int) and max_hypotheses >= 2,
             "cluster_radius": cluster_radius > 0,
             "dwell": dwell >= 0,
+            "slack": slack > 0,
+            "headings": isinstance(headings, int) and headings >= 4,
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
@@ -119,6 +127,8 @@ class Localize(Plan):
         self.rays, self.min_weight, self.max_hypotheses = rays, min_weight, max_hypotheses
         self.cluster_radius, self.dwell = cluster_radius, dwell
         self.lookahead, self.speed = lookahead, speed
+        self.slack, self.headings = slack, headings
+        self._grid: np.ndarray | None = None
         self._checker = CollisionChecker(
             scenario.workspace, DiscFootprint(half_width(scenario) + margin), (0, 1)
         )
@@ -130,7 +140,8 @@ class Localize(Plan):
 
     def attach(self, filt) -> None:
         """Read the posterior of ``filt``, which must keep weighted modes (``clusters``)."""
-        if not callable(getattr(filt, "clusters", None)) or getattr(filt, "model", None) is None:
+        needs = ("clusters", "log_likelihood")
+        if not all(callable(getattr(filt, a, None)) for a in needs) or not hasattr(filt, "model"):
             raise ConfigError(
                 f"plan 'localize' reads the posterior's modes; filter "
                 f"{getattr(filt, 'name', type(filt).__name__)!r} keeps none: use 'particle'"
@@ -145,6 +156,7 @@ class Localize(Plan):
         self._modes = np.zeros(batch, dtype=int)
         self._wait = np.full(batch, -np.inf)
         self._arrived = np.zeros(batch, dtype=bool)
+        self._arrived_once = np.zeros(batch, dtype=bool)
         self.events: list[LocalizeEvent] = []
 
     def action(self, eta: np.ndarray, t: float) -> np.ndarray:
@@ -176,15 +188,25 @@ class Localize(Plan):
         if ref is None or len(modes) > self._modes[b]:
             # A decision point: settled, arrived and waited, or the mode steered by is
             # gone. A heavy mode is trusted only after the readings of an informative
-            # place, or when no other mode is left: modes that read alike drift apart
-            # in weight by resampling alone.
-            evidence = self._arrived[b] or len(modes) == 1
+            # place, or when nothing else explains the readings: modes that read alike
+            # drift apart in weight by resampling alone, and a sparse cloud may hold no
+            # particle at all near the robot's twin.
+            hypotheses, better = self._hypotheses(b, modes)
+            evidence = self._arrived[b] or len(hypotheses) == 1
+            consistent = not better and float(getattr(self._filter, "injected", [0.0])[b]) < 0.01
             self._arrived[b] = False
-            if modes[0][0] >= self.confidence and evidence:
+            if modes[0][0] >= self.confidence and evidence and consistent:
                 self._commit(b, modes, t)
                 return self._task[b].action(eta[None], t)[0]
+            if not consistent and self._arrived_once[b]:
+                # The readings here contradict the filter: let it recover before moving.
+                self.events.append(
+                    LocalizeEvent(b, t, "inconsistent", len(modes), "waiting for the filter")
+                )
+                self._wait[b] = t + self.dwell
+                return self._rest
             ref = 0
-            self._plan(b, modes, ref, t)
+            self._plan(b, hypotheses, ref, t)
             if self._tracker[b] is None:
                 return self._rest
         pose = modes[ref][1]
@@ -192,10 +214,35 @@ class Localize(Plan):
         if np.hypot(*(pose[[ix, iy]] - self._end[b])) <= max(self.spacing, 0.1):
             self.events.append(LocalizeEvent(b, t, "arrived", len(modes), "waiting"))
             self._tracker[b] = None
-            self._arrived[b] = True
+            self._arrived[b] = self._arrived_once[b] = True
             self._wait[b] = t + self.dwell
             return self._rest
         return self._tracker[b].action(pose[None], t)[0]
+
+    def _hypotheses(self, b: int, modes) -> tuple[list, bool]:
+        """The filter's modes, and the poses it may have missed that explain the readings
+        as well (:func:`aliases`); and whether some pose explains them much better than
+        the heaviest mode (the filter has lost the robot)."""
+        if self._grid is None:
+            self._grid = pose_grid(self.scenario, self.spacing, self.headings)
+        found, best = aliases(
+            self._filter, self._grid, b, slack=self.slack, radius=self.cluster_radius
+        )
+        if len(found) == 0:
+            return list(modes), False
+        ix, iy = self.system.config_indices[:2]
+        h = self.system.heading_index
+        mode_ll = self._filter.log_likelihood(np.array([m for _, m in modes]), b)
+        out = list(modes)
+        for x in found:
+            far = all(
+                np.hypot(*(x[[ix, iy]] - m[[ix, iy]])) > self.cluster_radius
+                or abs(wrap_angle(x[h] - m[h])) > self.cluster_radius
+                for _, m in out
+            )
+            if far and len(out) < self.max_hypotheses:
+                out.append((modes[0][0], x))  # as plausible as the mode: the readings agree
+        return out, bool(best > mode_ll[0] + self.slack)
 
     def _commit(self, b: int, modes, t: float) -> None:
         weight, mean = modes[0]
@@ -256,6 +303,56 @@ class Localize(Plan):
                 b, t, "plan", len(modes), f"{length:.2f} m to a place telling apart {told}"
             )
         )
+
+
+def pose_grid(scenario, spacing: float, headings: int) -> np.ndarray:
+    """Free poses ``(M, n)`` on a grid over the workspace (other components 0; trailers
+    straight behind the tractor)."""
+    system = scenario.system
+    ix, iy = system.config_indices[:2]
+    x0, y0, x1, y1 = scenario.workspace.bounds
+    xs = np.arange(x0 + spacing / 2, x1, spacing)
+    ys = np.arange(y0 + spacing / 2, y1, spacing)
+    th = np.arange(headings) * 2 * np.pi / headings - np.pi
+    gx, gy, gt = np.meshgrid(xs, ys, th, indexing="ij")
+    poses = np.zeros((gx.size, system.state_dim))
+    poses[:, ix], poses[:, iy] = gx.ravel(), gy.ravel()
+    poses[:, list(system.angle_indices)] = gt.ravel()[:, None]
+    return poses[scenario.is_free(poses)]
+
+
+def aliases(
+    filt, grid: np.ndarray, b: int = 0, *, slack: float = 3.0, radius: float = 0.5
+) -> tuple[np.ndarray, float]:
+    """Where the last readings could have been taken: a one-shot grid localisation.
+
+    Args:
+        filt: a filter with ``log_likelihood(states (M, n), b)`` (the particle filter).
+        grid: candidate poses ``(M, n)`` (:func:`pose_grid`).
+        b: the world.
+        slack: poses within this many nats of the best log-likelihood are kept.
+        radius: clusters of kept poses closer than this [m, rad] give one pose.
+
+    Returns:
+        ``(poses (K, n), best)``: the best pose of each cluster, best first, and the
+        largest log-likelihood on the grid.
+    """
+    ll = filt.log_likelihood(grid, b)
+    best = float(ll.max())
+    keep = np.flatnonzero(ll >= best - slack)
+    keep = keep[np.argsort(-ll[keep])]
+    system = filt.system
+    ix, iy = system.config_indices[:2]
+    h = system.heading_index
+    out: list[np.ndarray] = []
+    for i in keep:
+        x = grid[i]
+        if all(
+            np.hypot(*(x[[ix, iy]] - y[[ix, iy]])) > radius or abs(wrap_angle(x[h] - y[h])) > radius
+            for y in out
+        ):
+            out.append(x)
+    return np.array(out).reshape(-1, grid.shape[1]), best
 
 
 def informative_place(

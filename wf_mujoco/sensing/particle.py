@@ -107,7 +107,9 @@ class ParticleFilter(Filter):
         ess: ``(B,)`` effective sample sizes after the last weighting;
         temper: ``(B,)`` the last update's likelihood exponents β (1: untempered);
         resamples: ``(B,)`` how many times each world's cloud was resampled;
-        injected: ``(B,)`` the share of fresh particles the last update asked for;
+        injected: ``(B,)`` the share of fresh particles the last update asked for (> 0:
+            the readings fit the cloud worse than they used to);
+        readings: ``(B, p)`` the components of the last observation the filter used;
         covariance: ``(B, n, n)`` of the cloud (angles about their circular mean).
     """
 
@@ -245,9 +247,16 @@ class ParticleFilter(Filter):
         # log w_slow, log w_fast of augmented MCL; NaN until the first reading.
         self._log_avg = np.full((batch, 2), np.nan)
         self.injected = np.zeros(batch)
+        self.readings, self.last_action = None, None
         return self._summarise()
 
     # ------------------------------------------------------------------- step
+
+    def log_likelihood(self, states: np.ndarray, b: int = 0) -> np.ndarray:
+        """``(M,)`` log p(y | x) of world ``b``'s last readings for ``states`` ``(M, n)``,
+        with the filter's own sensor model (its noise floor and outlier share)."""
+        u = None if self.last_action is None else self.last_action[b : b + 1]
+        return self._log_likelihood(self.readings[b : b + 1], np.asarray(states)[None], u)[0]
 
     def _log_likelihood(self, z: np.ndarray, x: np.ndarray, u: np.ndarray | None) -> np.ndarray:
         """``(B, N)`` log-likelihood of readings z ``(B, p)`` for particles ``(B, N, n)``."""
@@ -284,7 +293,8 @@ class ParticleFilter(Filter):
             free = self.scenario.is_free(self.particles.reshape(B * N, self.n)).reshape(B, N)
             # A world whose every particle collides keeps its weights: better than none.
             prior = np.where(free | ~free.any(axis=1, keepdims=True), prior, -np.inf)
-        loglik = self._log_likelihood(y[:, self.obs_index], self.particles, u)
+        self.readings, self.last_action = y[:, self.obs_index], u
+        loglik = self._log_likelihood(self.readings, self.particles, u)
         self.temper = self._tempering(prior, loglik)
         with np.errstate(invalid="ignore"):  # −inf prior × finite likelihood stays −inf
             self.weights = _normalised(prior + self.temper[:, None] * loglik)
