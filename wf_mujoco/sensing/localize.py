@@ -10,8 +10,15 @@ the filter's I-state itself (the weighted particles, through their modes), eq. (
   that is free under *every* hypothesis, to the nearest place where the hypotheses
   predict readings that differ by more than the sensor noise, and waits there for the
   filter to take them in;
-- once one mode holds, it commits: the task plan is built from that mode as its start
-  and runs certainty-equivalent on the filter's estimate from then on.
+- it commits only at a decision point (after waiting at such a place, or when the mode
+  it steers by is gone), when one mode holds ``confidence`` of the weight, an
+  informative place has been seen or nothing else explains the readings, and the
+  readings agree with the filter; the task plan is then built from that mode as its
+  start and runs certainty-equivalent on the filter's estimate from then on.
+
+The hypotheses are the filter's modes and the *aliases* of the current readings, poses
+on a grid over the free space that explain them about as well as the best one
+(:func:`aliases`): a sparse cloud may hold no particle at all near the robot's twin.
 
 The search is the hypothesis overlay of minimum-distance localisation (Dudek, Romanik
 and Whitesides): a motion in the robot's own frame is the same physical motion under
