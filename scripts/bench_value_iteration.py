@@ -1,11 +1,20 @@
 """Benchmark value iteration (eq. (9)) on a 3-D simple-car grid of ``size³`` states.
 
-Reports, all measured in the same run: build time, reachability time, time per sweep
-and state-action updates/s, time to convergence, memory (sparse matrices and peak RSS),
-the memory-bandwidth bound of one sweep and the sweep's ratio to it, and a plain
-``scipy.interpolate.RegularGridInterpolator`` value iteration for comparison.
+Reports, all measured in the same run: build time, reachability time, the state-major
+copy of the rows the sweep reads, the numba JIT, time per sweep and state-action
+updates/s, time to convergence, memory (sparse matrices and peak RSS), the
+memory-bandwidth bounds of one sweep and the sweep's ratio to each, and two baselines:
+the same sweep as one plain scipy product and a plain
+``scipy.interpolate.RegularGridInterpolator`` value iteration.
 
-Two memory-bandwidth bounds of one sweep, both measured in this run. A sweep must
+JIT: the kernels are warmed before anything is timed. ``jit_warm_s`` is what this
+process paid (numba's start-up plus a load from its cache when ``jit_cache_hits`` > 0,
+else plus a compile); ``jit_compile_s`` is a compile of the sweep's kernels measured on
+fresh, uncached dispatchers (after the start-up), what a process that finds no cache
+pays on top of it. ``total_time_s`` (build + reachability + state-major copy + sweeps to
+convergence) excludes the JIT; ``total_with_jit_s`` adds ``jit_warm_s``.
+
+Three memory-bandwidth bounds of one sweep, all measured in this run. A sweep must
 stream ``bytes_per_sweep``: the matrix (weights, indices, row pointers) and the stage
 costs once, G read once (its gathers counted once, the best case) and G' written.
 ``bandwidth_bound_sweep_s`` is those bytes at the best streaming rate measured (a large
@@ -14,8 +23,13 @@ bound. ``copy_same_bytes_s`` is the time to copy an array of ``bytes_per_sweep``
 at that rate, the bound read as "a copy of an array the matrix's size" (a copy reads
 and writes each byte, so it is twice the strict bound). ``read_bound_sweep_s`` is the
 bytes at the rate of a read-only pass (a reduction), which a sweep, nearly all reads,
-may be closer to. ``plain_scipy_sweep_s`` is the
-same sweep as one scipy product, ``(l + P G).reshape(k, size).min(0)``, one thread.
+may be closer to. ``plain_scipy_sweep_s`` is the same sweep as one scipy product,
+``(l + P G).reshape(k, size).min(0)``, one thread.
+
+Timing on a shared machine: ``--rounds`` rounds each time ``--repeats`` sweeps, then
+the copy and read rates, so that the sweep and its bounds see the same conditions;
+``*_s`` figures and ratios use the best of all of them (the least disturbed), and the
+``median_*`` figures the medians (over the sweeps, and over the rounds' rates).
 
 The RegularGridInterpolator baseline precomputes the successors of every grid point
 once (its setup, timed), then each sweep builds the interpolator on the current G and
@@ -36,11 +50,15 @@ import resource
 import time
 from concurrent.futures import ThreadPoolExecutor
 
+import numba
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
 from wf_mujoco import systems
-from wf_mujoco.feedback._vi_model import Sweeper, build_model, default_threads, proper_states
+from wf_mujoco.feedback._vi_model import build_model
+from wf_mujoco.feedback._vi_reach import proper_states
+from wf_mujoco.feedback._vi_stage import default_threads
+from wf_mujoco.feedback._vi_sweep import KERNELS, Sweeper, warm_up
 from wf_mujoco.feedback.value_iteration import Grid, solve_value_iteration
 
 
@@ -91,18 +109,27 @@ def plain_sweep_time(model, values: np.ndarray, repeats: int = 3) -> float:
     return best
 
 
-def time_sweeps(model, values: np.ndarray, threads: int, repeats: int = 5) -> float:
-    """Best wall time (s) of one sweep of eq. (9) with the solver's sweeper."""
+def time_sweeps(model, values: np.ndarray, threads: int, repeats: int) -> list[float]:
+    """Wall times (s) of ``repeats`` sweeps of eq. (9) with the solver's sweeper."""
     v = np.ascontiguousarray(values, dtype=model.dtype)
     out = np.empty_like(v)
-    best = np.inf
+    times = []
     with Sweeper(model, threads) as sweeper:
         sweeper.sweep(v, out)
         for _ in range(repeats):
             t = time.perf_counter()
             sweeper.sweep(v, out)
-            best = min(best, time.perf_counter() - t)
-    return best
+            times.append(time.perf_counter() - t)
+    return times
+
+
+def jit_compile_time(dtype) -> float:
+    """Seconds to compile the sweep's kernels for ``dtype`` on fresh dispatchers, no cache
+    (what a process that finds no numba cache pays)."""
+    t = time.perf_counter()
+    fresh = [numba.njit(nogil=True)(f.py_func) for f in KERNELS]
+    warm_up(dtype, dispatchers=fresh)
+    return time.perf_counter() - t
 
 
 class RegularGridVI:
@@ -147,6 +174,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--dtype", default="float64", choices=["float64", "float32"])
     parser.add_argument("--threads", type=int, default=None, help="default: the usable CPUs")
     parser.add_argument("--rgi-sweeps", type=int, default=3, help="RGI sweeps timed")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of sweeps and rates")
+    parser.add_argument("--repeats", type=int, default=10, help="sweeps timed per round")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     threads = args.threads or default_threads()
@@ -156,22 +185,36 @@ def main(argv: list[str] | None = None) -> dict:
     grid = Grid.for_system(system, (n, n, n), lower=(-e, -e, None), upper=(e, e, None))
     dt = args.dt_cells * grid.spacing[2] * system.turning_radius
     goal = _Box([-1.0, -1.0, -0.3], [1.0, 1.0, 0.3])
+    jit_warm = warm_up(args.dtype)  # the kernels' JIT (or cache load), outside the total
+    jit_hits = sum(sum(f.stats.cache_hits.values()) for f in KERNELS)
+    jit_compile = jit_compile_time(args.dtype)
     wall = time.perf_counter()
     model = build_model(system, grid, dt=dt, goal=goal, dtype=args.dtype, threads=threads)
     t = time.perf_counter()
     proper, _ = proper_states(model)
     proper_time = time.perf_counter() - t
+    t = time.perf_counter()
+    rows = model.state_major()  # made here, so that it is timed on its own (it is kept)
+    layout_bytes = sum(a.nbytes for a in (rows.indptr, rows.indices, rows.data, rows.cost))
+    layout_time = time.perf_counter() - t
     values0 = model.initial_values(proper)
     values, stats = solve_value_iteration(
         model, max_iterations=args.max_iterations, tol=args.tol, initial=values0, threads=threads
     )
     total = time.perf_counter() - wall
     rss_solver = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    sweep_time = time_sweeps(model, values0, threads)
 
-    bandwidth = {k: copy_bandwidth(k) for k in sorted({1, threads})}
-    reading = {k: read_bandwidth(k) for k in sorted({1, threads})}
-    peak = max(bandwidth.values())
+    sweeps, copy_rates, read_rates = [], [], []
+    for _ in range(args.rounds):
+        sweeps += time_sweeps(model, values0, threads, args.repeats)
+        copy_rates.append({k: copy_bandwidth(k) for k in sorted({1, threads})})
+        read_rates.append({k: read_bandwidth(k) for k in sorted({1, threads})})
+    sweep_time, sweep_median = min(sweeps), float(np.median(sweeps))
+    bandwidth = {k: max(r[k] for r in copy_rates) for k in copy_rates[0]}
+    reading = {k: max(r[k] for r in read_rates) for k in read_rates[0]}
+    peak, peak_read = max(bandwidth.values()), max(reading.values())
+    median_peak = float(np.median([max(r.values()) for r in copy_rates]))
+    median_read = float(np.median([max(r.values()) for r in read_rates]))
     mat = model.matrix
     value_bytes = grid.size * model.dtype.itemsize
     moved = (
@@ -203,25 +246,37 @@ def main(argv: list[str] | None = None) -> dict:
         "dtype": model.dtype.name,
         "threads": threads,
         "nnz": int(mat.nnz),
+        "jit_warm_s": jit_warm,
+        "jit_cache_hits": jit_hits,
+        "jit_compile_s": jit_compile,
         "build_time_s": model.build_time,
         "proper_states_time_s": proper_time,
+        "state_major_time_s": layout_time,
         "iterations": stats["iterations"],
         "converged": stats["converged"],
         "final_residual": stats["residuals"][-1],
         "sweeps_time_s": stats["sweep_time"],
         "total_time_s": total,
+        "total_includes_jit": False,
+        "total_with_jit_s": total + jit_warm,
         "sweep_time_s": sweep_time,
+        "median_sweep_time_s": sweep_median,
+        "sweeps_timed": len(sweeps),
         "state_action_updates_per_s": grid.size * model.n_actions / sweep_time,
         "matrix_bytes": model.matrix_bytes,
+        "state_major_bytes": layout_bytes,
         "peak_rss_solver_bytes": rss_solver,
         "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
         "bytes_per_sweep": moved,
         "copy_bandwidth_GBps": {str(k): v / 1e9 for k, v in bandwidth.items()},
         "bandwidth_bound_sweep_s": bound,
         "sweep_over_bound": sweep_time / bound,
+        "median_sweep_over_median_bound": sweep_median * median_peak / moved,
+        "sweep_within_2x_bound": sweep_time <= 2 * bound,
         "read_bandwidth_GBps": {str(k): v / 1e9 for k, v in reading.items()},
-        "read_bound_sweep_s": moved / max(reading.values()),
-        "sweep_over_read_bound": sweep_time * max(reading.values()) / moved,
+        "read_bound_sweep_s": moved / peak_read,
+        "sweep_over_read_bound": sweep_time * peak_read / moved,
+        "median_sweep_over_median_read_bound": sweep_median * median_read / moved,
         "copy_same_bytes_s": copy_same,
         "sweep_over_copy_same_bytes": sweep_time / copy_same,
         "plain_scipy_sweep_s": plain,

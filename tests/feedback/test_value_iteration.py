@@ -10,7 +10,7 @@ import pytest
 from scipy.interpolate import RegularGridInterpolator
 
 from wf_mujoco import systems
-from wf_mujoco.feedback._vi_model import VALUE_DTYPES
+from wf_mujoco.feedback._vi_stage import VALUE_DTYPES
 from wf_mujoco.feedback.value_iteration import (
     Grid,
     Outcome,
@@ -375,7 +375,7 @@ def _models():
 
 @pytest.mark.parametrize("model", list(_models()), ids=["dubins-wall", "di", "di-slip"])
 def test_proper_states_equal_the_round_by_round_fixed_point(model):
-    from wf_mujoco.feedback._vi_model import proper_states
+    from wf_mujoco.feedback._vi_reach import proper_states
 
     proper, policy = proper_states(model)
     np.testing.assert_array_equal(proper, _proper_reference(model))
@@ -400,7 +400,8 @@ def test_proper_states_equal_the_round_by_round_fixed_point(model):
 @pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("dtype", VALUE_DTYPES)
 def test_blocked_threaded_sweep_equals_the_plain_sweep(threads, dtype):
-    from wf_mujoco.feedback._vi_model import Sweeper, proper_states
+    from wf_mujoco.feedback._vi_reach import proper_states
+    from wf_mujoco.feedback._vi_sweep import Sweeper
 
     model = _dubins_wall_model(dtype)
     proper, _ = proper_states(model)

@@ -25,20 +25,19 @@ import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike
 
 from wf_mujoco.errors import ConfigError
+from wf_mujoco.feedback._vi_collision import StepChecker
 from wf_mujoco.feedback._vi_grid import Grid
-from wf_mujoco.feedback._vi_model import (
+from wf_mujoco.feedback._vi_model import TransitionModel, build_model
+from wf_mujoco.feedback._vi_reach import proper_states
+from wf_mujoco.feedback._vi_stage import (
     STAGE_COSTS,
     Outcome,
     StageCost,
-    StepChecker,
-    Sweeper,
-    TransitionModel,
-    build_model,
     check_noise,
-    proper_states,
     stage_cost_function,
     successors,
 )
+from wf_mujoco.feedback._vi_sweep import Sweeper
 from wf_mujoco.feedback.base import Plan
 
 __all__ = [
