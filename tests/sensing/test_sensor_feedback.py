@@ -45,7 +45,7 @@ def test_no_useful_sensor_is_an_error():
 
 def test_the_ispaces_suite_compares_information_states():
     spec = load_suite("ispaces")
-    assert set(spec.filters) == {"perfect", "sensor-feedback", "estimate"}
+    assert set(spec.filters) == {"perfect", "sensor-feedback", "estimate", "particle"}
     assert resolve_filter("estimate", systems.make("dubins")) == "ukf"
     assert resolve_filter("estimate", systems.make("lander")) == "kalman"
 
