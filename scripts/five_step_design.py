@@ -42,9 +42,9 @@ SCENARIO = "symmetric-room"
 CONFIDENCE = 0.9  # p of Step 4
 
 
-def twin(x: np.ndarray) -> np.ndarray:
+def twin(x: np.ndarray, sc) -> np.ndarray:
     """The pose a half turn about the room's centre maps ``x`` to ``(..., 3)``."""
-    x0, y0, x1, y1 = scenarios.load(SCENARIO).workspace.bounds
+    x0, y0, x1, y1 = sc.workspace.bounds
     out = np.array(x, dtype=float)
     out[..., 0], out[..., 1] = x0 + x1 - out[..., 0], y0 + y1 - out[..., 1]
     out[..., 2] = wrap_angle(out[..., 2] + np.pi)
@@ -68,10 +68,10 @@ def step2(sc, rng: np.random.Generator) -> None:
     world = TrueWorld(sc)
     filt = make_filter("particle", world)
     poses = np.array([sc.start, [5.0, 1.2, 1.0], [6.0, 2.0, 2.0]])  # pillar out of range
-    dz = np.abs(filt.model.predict(poses) - filt.model.predict(twin(poses))).max(axis=1)
+    dz = np.abs(filt.model.predict(poses) - filt.model.predict(twin(poses, sc))).max(axis=1)
     print(f"  |h(x) − h(twin(x))| max over rays at three poses: {dz.round(3)} m")
     near = np.array([[9.5, 1.0, 0.0]])
-    dz_near = np.abs(filt.model.predict(near) - filt.model.predict(twin(near))).max()
+    dz_near = np.abs(filt.model.predict(near) - filt.model.predict(twin(near, sc))).max()
     print(
         f"  ... and {dz_near:.2f} m with the pillar in range: h is not injective, so no "
         "filter can hold one pose until the robot has been near the pillar"

@@ -11,32 +11,10 @@ from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback import make_plan
 from wf_mujoco.sensing.consistency import simulate_matched
 from wf_mujoco.sensing.localize import aliases, informative_place, pose_grid
-from wf_mujoco.sensing.measurement import MeasurementModel, RangeMap
 from wf_mujoco.sensing.particle import ParticleFilter
 from wf_mujoco.sim.run import run_rollout
-from wf_mujoco.sim.sensors import SensorSuite
 
-RING = SensorSuite(gps=False, compass=False, rangefinders=16, range_max=3.0, range_start=0.21)
 PILLAR = np.array([10.8, 0.7])  # the room's one asymmetric feature, a 0.8 m box
-
-
-@pytest.fixture(scope="module")
-def room():
-    sc = scenarios.load("symmetric-room")
-    model = MeasurementModel(
-        sc.system,
-        [f"range_{k}" for k in range(RING.rangefinders)],
-        range_map=RangeMap.from_workspace(sc.workspace),
-        ray_angles=RING.ray_angles(),
-        range_start=RING.range_start,
-        range_max=RING.range_max,
-    )
-    return sc, model
-
-
-def twin(x: np.ndarray) -> np.ndarray:
-    """The pose a half turn about the room's centre (6, 1.5) maps ``x`` to."""
-    return np.array([12.0 - x[0], 3.0 - x[1], wrap_angle(x[2] + np.pi)])
 
 
 def body_to_world(pose: np.ndarray, ref: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -48,7 +26,7 @@ def body_to_world(pose: np.ndarray, ref: np.ndarray, points: np.ndarray) -> np.n
 
 
 @pytest.mark.parametrize("start", [(6.5, 1.5, 0.0), (5.0, 1.2, 1.0), (3.0, 2.0, -2.5)])
-def test_informative_place_tells_the_twins_apart_and_is_free_under_both(room, start):
+def test_informative_place_tells_the_twins_apart_and_is_free_under_both(room, start, twin, ring):
     sc, model = room
     pf = ParticleFilter(sc, 0.05, model, 0.3)
     poses = np.array([start, twin(np.array(start))])
@@ -64,7 +42,7 @@ def test_informative_place_tells_the_twins_apart_and_is_free_under_both(room, st
     z = model.predict(states)
     assert (np.abs(z[0] - z[1]) > 4 * 0.3).sum() >= 3
     # Only the pillar breaks the symmetry: one of the two places has it within range.
-    reach = RING.range_max + 0.4 * np.sqrt(2)
+    reach = ring.range_max + 0.4 * np.sqrt(2)
     assert min(np.hypot(*(path[-1] - PILLAR)), np.hypot(*(end - PILLAR))) <= reach
     # ... and no place nearer along the grid does (the start itself is not one).
     z0 = model.predict(np.array([poses[0], poses[1]]))
@@ -75,7 +53,7 @@ def test_informative_place_tells_the_twins_apart_and_is_free_under_both(room, st
 @pytest.mark.parametrize(
     ("pose", "expected"), [((6.5, 1.5, 0.0), 2), ((5.0, 1.2, 1.0), 2), ((9.5, 1.0, 0.0), 1)]
 )
-def test_aliases_are_the_pose_and_its_twin_until_the_pillar_is_in_range(room, pose, expected):
+def test_aliases_are_the_pose_and_its_twin_until_the_pillar_is_in_range(room, pose, expected, twin):
     """One-shot grid localisation: the readings of a pose are explained equally well by
     its half-turned twin, and only there, while the pillar is out of range."""
     sc, model = room

@@ -10,33 +10,11 @@ from wf_mujoco.angles import wrap_angle
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.sensing import make_filter
 from wf_mujoco.sensing.consistency import simulate_matched
-from wf_mujoco.sensing.measurement import MeasurementModel, RangeMap
 from wf_mujoco.sensing.particle import RESAMPLERS, ParticleFilter
-from wf_mujoco.sim.sensors import SensorSuite
 from wf_mujoco.sim.world import TrueWorld
 
-RING = SensorSuite(gps=False, compass=False, rangefinders=16, range_max=3.0, range_start=0.21)
 DT = 0.25  # the filter runs every 5 control periods here, to keep the test short
 FORWARD = np.array([8.0, 8.0])  # wheel speeds [rad/s]: 0.28 m/s straight ahead
-
-
-@pytest.fixture(scope="module")
-def room():
-    sc = scenarios.load("symmetric-room")
-    model = MeasurementModel(
-        sc.system,
-        [f"range_{k}" for k in range(RING.rangefinders)],
-        range_map=RangeMap.from_workspace(sc.workspace),
-        ray_angles=RING.ray_angles(),
-        range_start=RING.range_start,
-        range_max=RING.range_max,
-    )
-    return sc, model
-
-
-def twin(x: np.ndarray) -> np.ndarray:
-    """The pose a half turn about the room's centre (6, 1.5) maps ``x`` to."""
-    return np.array([12.0 - x[0], 3.0 - x[1], wrap_angle(x[2] + np.pi)])
 
 
 def weight_near(clusters, pose, radius=0.3, angle=0.3) -> float:
@@ -47,7 +25,7 @@ def weight_near(clusters, pose, radius=0.3, angle=0.3) -> float:
     )
 
 
-def test_room_is_symmetric_until_the_pillar(room):
+def test_room_is_symmetric_until_the_pillar(room, twin):
     _, model = room
     for x in (6.5, 7.0, 7.5):
         pose = np.array([x, 1.5, 0.0])
@@ -58,7 +36,7 @@ def test_room_is_symmetric_until_the_pillar(room):
     assert np.abs(z[0] - z[1]).max() > 0.5
 
 
-def test_global_localisation_is_two_modal_then_collapses_on_the_true_pose(room):
+def test_global_localisation_is_two_modal_then_collapses_on_the_true_pose(room, twin):
     """Rangefinders alone: two modes on the symmetric poses until the pillar is in range."""
     sc, model = room
     steps = 30
@@ -159,9 +137,9 @@ def test_kld_sampling_sizes_the_cloud(room):
     assert pf.kld_size() == 500  # one bin: as few as allowed
 
 
-def test_registry_builds_it_from_the_world_rangefinders():
+def test_registry_builds_it_from_the_world_rangefinders(ring):
     sc = scenarios.load("symmetric-room")
-    world = TrueWorld(sc, sensors=RING, noise={"rangefinders": 0.02})
+    world = TrueWorld(sc, sensors=ring, noise={"rangefinders": 0.02})
     pf = make_filter("particle", world, seed=1, resample="stratified")
     assert pf.model.names == world.observation_names
     np.testing.assert_allclose(pf.sigma, 0.3)  # the particle filter's floor on rays
@@ -169,9 +147,9 @@ def test_registry_builds_it_from_the_world_rangefinders():
 
 
 @pytest.mark.slow
-def test_global_localisation_in_mujoco():
+def test_global_localisation_in_mujoco(twin, ring):
     sc = scenarios.load("symmetric-room")
-    world = TrueWorld(sc, sensors=RING, noise={"rangefinders": 0.02}, seed=0)
+    world = TrueWorld(sc, sensors=ring, noise={"rangefinders": 0.02}, seed=0)
     pf = make_filter("particle", world, seed=0)
     pf.reset(sc.start[None])
     pf.update(None, world.observe()[None])

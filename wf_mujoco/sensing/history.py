@@ -24,7 +24,6 @@ import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 from scipy.linalg import solveh_banded
 
@@ -56,42 +55,6 @@ class _Window:
     vh: np.ndarray  # (B, N, m) the input each stage's h uses (zero where there is none)
     usable: np.ndarray  # (N, p) False for rows needing an action at the first stage
     qinv: np.ndarray  # (n, n) or (B, N−1, n, n) process information Q⁻¹
-
-
-class _StepJacobians:
-    """F = ∂f_d/∂x ``(N, n, n)`` (and G = ∂f_d/∂u ``(N, n, m)``) of the RK4 step, batched."""
-
-    def __init__(self, system, dt: float):
-        step = system.discrete_casadi(dt)
-        x = ca.SX.sym("x", system.state_dim)
-        u = ca.SX.sym("u", system.action_dim)
-        out = step(x, u)
-        jx, ju = ca.jacobian(out, x), ca.jacobian(out, u)
-        # F alone is a quarter of the work of F and G: the normal equations need only F.
-        self._fns = {
-            False: ca.Function("F", [x, u], [jx]),
-            True: ca.Function("FG", [x, u], [jx, ju]),
-        }
-        self._maps: dict[tuple[bool, int], ca.Function] = {}
-        self.n, self.m = system.state_dim, system.action_dim
-
-    def __call__(self, x: np.ndarray, u: np.ndarray, *, with_g: bool = False):
-        """F ``(N, n, n)`` at states ``(N, n)`` and inputs ``(N, m)``; (F, G) with ``with_g``."""
-        count = len(x)
-        if count == 0:
-            f, g = np.zeros((0, self.n, self.n)), np.zeros((0, self.n, self.m))
-            return (f, g) if with_g else f
-        fn = self._maps.get((with_g, count))
-        if fn is None:
-            if len(self._maps) > 8:  # window=None asks for a new size every step
-                self._maps.clear()
-            fn = self._maps[with_g, count] = self._fns[with_g].map(count)
-        out = fn(x.T, u.T)
-        # map() concatenates the per-sample matrices horizontally: (n, count * cols).
-        f = (out[0] if with_g else out).full().reshape(self.n, count, self.n).transpose(1, 0, 2)
-        if not with_g:
-            return f
-        return f, out[1].full().reshape(self.n, count, self.m).transpose(1, 0, 2)
 
 
 @functools.lru_cache(maxsize=8)
@@ -197,7 +160,6 @@ class HistoryFilter(_NonlinearKalman):
         self.tol = float(tol)
         self._rinv = 1.0 / sig2
         self._qinv = np.linalg.inv(self.Q)
-        self._fg = _StepJacobians(system, self.dt)
         self._needs_u = model.needs_action
         self._ready = False
         self._B = self._k = self._s = 0
@@ -303,7 +265,7 @@ class HistoryFilter(_NonlinearKalman):
             xnew = self._arr_mean
         else:
             last = self._traj[:, -1]
-            F, G = self._fg(last, v, with_g=True)
+            F, G = self._jac(last, v, with_g=True)
             Q = self.Q if self.odometry is None else self.Q + G @ self.odometry.input_cov @ _t(G)
             self._push(u, v, y, None if self.odometry is None else Q)
             xnew = self.system.step(last, v, self.dt)
@@ -378,7 +340,7 @@ class HistoryFilter(_NonlinearKalman):
         band = np.zeros((B, 2 * n, N * n))
         diag, (a, b), off, (aa, bb) = _band_index(n, N)
         if N > 1:
-            F = self._fg(x[:, :-1].reshape(-1, n), w.v.reshape(B * (N - 1), -1))
+            F = self._jac(x[:, :-1].reshape(-1, n), w.v.reshape(B * (N - 1), -1))
             F = F.reshape(B, N - 1, n, n)
             QF = _blocks(w.qinv) @ F
             D[:, 1:] += w.qinv
@@ -461,7 +423,7 @@ class HistoryFilter(_NonlinearKalman):
         post_cov = np.linalg.inv(np.linalg.inv(self._arr_cov) + HtW @ H)
         post = dx + (post_cov @ HtW @ innov[..., None])[..., 0]  # relative to x0
         v = self._v[:, s]
-        F = self._fg(x0, v)
+        F = self._jac(x0, v)
         Q = self.Q if self.odometry is None else self._qs[:, s]
         self._arr_mean = self.system.wrap(
             self.system.step(x0, v, self.dt) + (F @ post[..., None])[..., 0]

@@ -61,18 +61,39 @@ def default_process_sigma(system, dt: float) -> np.ndarray:
 
 
 class _StepJacobians:
-    """F = ∂step/∂x ``(n, n)`` and G = ∂step/∂u ``(n, m)`` of the RK4 step (CasADi)."""
+    """F = ∂f_d/∂x ``(N, n, n)`` (and G = ∂f_d/∂u ``(N, n, m)``) of the RK4 step, batched."""
 
     def __init__(self, system, dt: float):
         step = system.discrete_casadi(dt)
         x = ca.SX.sym("x", system.state_dim)
         u = ca.SX.sym("u", system.action_dim)
         out = step(x, u)
-        self._fn = ca.Function("FG", [x, u], [ca.jacobian(out, x), ca.jacobian(out, u)])
+        jx, ju = ca.jacobian(out, x), ca.jacobian(out, u)
+        # F alone is a quarter of the work of F and G: the normal equations need only F.
+        self._fns = {
+            False: ca.Function("F", [x, u], [jx]),
+            True: ca.Function("FG", [x, u], [jx, ju]),
+        }
+        self._maps: dict[tuple[bool, int], ca.Function] = {}
+        self.n, self.m = system.state_dim, system.action_dim
 
-    def __call__(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        f, g = self._fn(x, u)
-        return f.full(), g.full()
+    def __call__(self, x: np.ndarray, u: np.ndarray, *, with_g: bool = False):
+        """F ``(N, n, n)`` at states ``(N, n)`` and inputs ``(N, m)``; (F, G) with ``with_g``."""
+        count = len(x)
+        if count == 0:
+            f, g = np.zeros((0, self.n, self.n)), np.zeros((0, self.n, self.m))
+            return (f, g) if with_g else f
+        fn = self._maps.get((with_g, count))
+        if fn is None:
+            if len(self._maps) > 8:  # window=None asks for a new size every step
+                self._maps.clear()
+            fn = self._maps[with_g, count] = self._fns[with_g].map(count)
+        out = fn(x.T, u.T)
+        # map() concatenates the per-sample matrices horizontally: (n, count * cols).
+        f = (out[0] if with_g else out).full().reshape(self.n, count, self.n).transpose(1, 0, 2)
+        if not with_g:
+            return f
+        return f, out[1].full().reshape(self.n, count, self.m).transpose(1, 0, 2)
 
 
 class WheelOdometry:
@@ -157,7 +178,8 @@ class _NonlinearKalman(Filter):
 
     def _process_cov(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """F at (x, u) and the period's process noise Q (+ G Σ_u Gᵀ with odometry)."""
-        F, G = self._jac(x, u)
+        F, G = self._jac(x[None], u[None], with_g=True)
+        F, G = F[0], G[0]
         if self.odometry is None:
             return F, self.Q
         return F, self.Q + G @ self.odometry.input_cov @ G.T
