@@ -62,8 +62,7 @@ import mujoco.rollout
 import numpy as np
 
 from wf_mujoco import scenarios
-from wf_mujoco.feedback import make_plan
-from wf_mujoco.sensing import make_filter
+from wf_mujoco.assembly import make_filter, make_plan
 from wf_mujoco.sim.batch import BatchedWorlds, execute_batch
 from wf_mujoco.sim.executor import execute
 from wf_mujoco.sim.world import TrueWorld, build_world_model

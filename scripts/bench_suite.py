@@ -63,13 +63,12 @@ from pathlib import Path
 from typing import Any
 
 from wf_mujoco import scenarios
+from wf_mujoco.assembly import make_filter, make_plan
 from wf_mujoco.evaluation import runner
 from wf_mujoco.evaluation.reporting import report_suite
 from wf_mujoco.evaluation.runner import plan_tasks, rows_equal, run_suite
 from wf_mujoco.evaluation.spec import SuiteSpec, load_suite
 from wf_mujoco.evaluation.store import ResultStore
-from wf_mujoco.feedback import make_plan
-from wf_mujoco.sensing import make_filter
 from wf_mujoco.sim.batch import BatchedWorlds, execute_batch
 from wf_mujoco.sim.world import build_world_model
 

@@ -11,12 +11,10 @@ from pathlib import Path
 from wf_mujoco.feedback.grid import (
     GridProblem,
     check_navigation_function,
-    fig_grid_plan,
-    fig_navigation_function,
     policy,
     wavefront,
 )
-from wf_mujoco.render.figures import save_figure
+from wf_mujoco.render import fig_grid_plan, fig_navigation_function, save_figure
 
 MAP = """
 ################

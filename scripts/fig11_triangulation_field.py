@@ -9,8 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from wf_mujoco.feedback.triangulation import TriangulationField, fig_triangulation_field
-from wf_mujoco.render.figures import save_figure
+from wf_mujoco.feedback.triangulation import TriangulationField
+from wf_mujoco.render import fig_triangulation_field, save_figure
 from wf_mujoco.scenarios import load
 
 

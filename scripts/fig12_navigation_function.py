@@ -9,8 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from wf_mujoco.feedback.navigation import ExactCostToGo, FastMarchingCostToGo, fig_level_sets
-from wf_mujoco.render.figures import save_figure
+from wf_mujoco.feedback.navigation import ExactCostToGo, FastMarchingCostToGo
+from wf_mujoco.render import fig_level_sets, save_figure
 from wf_mujoco.scenarios import load
 
 

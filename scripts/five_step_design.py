@@ -31,8 +31,7 @@ import numpy as np
 
 from wf_mujoco import scenarios
 from wf_mujoco.angles import wrap_angle
-from wf_mujoco.feedback import make_plan
-from wf_mujoco.sensing import make_filter
+from wf_mujoco.assembly import make_filter, make_plan
 from wf_mujoco.sim.executor import execute
 from wf_mujoco.sim.gap import format_gap, measure_gap
 from wf_mujoco.sim.mismatch import MismatchSpec

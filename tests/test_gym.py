@@ -11,8 +11,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from wf_mujoco import scenarios
+from wf_mujoco.assembly import make_plan
 from wf_mujoco.errors import InvalidStateError
-from wf_mujoco.feedback import make_plan
 from wf_mujoco.gym import WfEnv, env_id, register_envs
 from wf_mujoco.sim.mismatch import MismatchSpec
 from wf_mujoco.sim.world import TrueWorld

@@ -157,7 +157,7 @@ def _json_value(v):
 
 def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
     from wf_mujoco import scenarios
-    from wf_mujoco.sim.run import render_run, run_rollout
+    from wf_mujoco.assembly import render_run, run_rollout
 
     sc = scenarios.load(args.scenario)
     run = run_rollout(

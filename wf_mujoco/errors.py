@@ -46,8 +46,9 @@ class UnknownNameError(ConfigError):
         self.kind = kind
         self.name = name
         self.known = sorted(known)
+        plural = kind + ("es" if kind.endswith(("s", "ch", "sh", "x")) else "s")
         super().__init__(
-            f"unknown {kind} {name!r}; known {kind}s: {', '.join(self.known)}",
+            f"unknown {kind} {name!r}; known {plural}: {', '.join(self.known)}",
             source=source,
             key=key,
         )

@@ -82,7 +82,8 @@ class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         noise: the sensors' nominal noise (see :func:`~wf_mujoco.sim.world.base_noise`).
         horizon: the longest episode [s]; the scenario's true-world horizon by default.
         shaping: weight of the goal-distance progress term (0: sparse reward).
-        binary_thrusters: threshold the lander's thrusters at 0.5 (ignored by other systems).
+        binary_thrusters: threshold the thrusters at 0.5 of a system tagged "thrusters"
+            (the lander; ignored by other systems).
         render_mode: None or ``"rgb_array"`` (``(height, width, 3)`` uint8 frames).
         camera: the scene camera to render, ``"track"`` (follows the robot) or ``"top"``.
         width, height: frame size, pixels.
@@ -122,7 +123,7 @@ class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         if not (math.isfinite(self.horizon) and self.horizon > 0):
             raise ConfigError(f"horizon must be a positive number of seconds, got {horizon!r}")
         system = self.scenario.system
-        self._on_off = binary_thrusters and system.name == "lander"
+        self._on_off = binary_thrusters and "thrusters" in system.tags
         # A probe world gives the observation layout; its compiled model is shared by
         # every later world whose mismatch leaves the robot's geometry alone.
         self._world = self._make_world(0, reuse=False)

@@ -169,10 +169,10 @@ def test_a_dead_worker_loses_only_its_rollouts_in_flight(tmp_path):
 def test_a_rollout_that_raises_is_stored_as_an_error_and_the_suite_goes_on(tmp_path):
     text = SUITE.format(horizon=2.0).replace(
         '[[plans]]\nname = "tracker"',
-        '[[plans]]\nname = "tracker"\n\n[[plans]]\nname = "pd"\nlabel = "bad-pd"\n'
-        "params = { kp = 1.0, speed = 1.0, lookahead = 0.5, bogus = 1 }",
+        '[[plans]]\nname = "tracker"\n\n[[plans]]\nname = "planner"\nlabel = "bad-pd"\n'
+        'params = { planner = "rrt", iterations = 1 }',  # one RRT iteration cannot solve it
     )
-    text = text.replace('["bug-trap", "open-field"]', '["bug-trap"]')  # pd drives point masses
+    text = text.replace('["bug-trap", "open-field"]', '["bug-trap"]')
     s = load_suite_text(text, origin="t.toml")
     run_suite(s, tmp_path / "e.db", progress=False)
     with ResultStore(tmp_path / "e.db") as store:
@@ -180,5 +180,6 @@ def test_a_rollout_that_raises_is_stored_as_an_error_and_the_suite_goes_on(tmp_p
     bad = [r for r in rows if r["plan"] == "bad-pd"]
     good = [r for r in rows if r["plan"] == "tracker"]
     assert len(bad) == len(good) == 6
-    assert {r["status"] for r in bad} == {"error"} and "bogus" in bad[0]["reason"]
+    assert {r["status"] for r in bad} == {"error"}
+    assert bad[0]["reason"].startswith("InfeasibleProblemError")
     assert all(r["status"] in ("ok", "failed") for r in good)

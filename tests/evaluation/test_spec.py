@@ -65,7 +65,10 @@ def test_cells_seeds_and_skipped_sweeps():
         (('"open-field"]', '"open-fild"]'), ["unknown scenario 'open-fild'", "open-field"]),
         (('filters = ["auto"]', 'filters = ["bogus"]'), ["unknown filter 'bogus'", "kalman"]),
         (('filters = ["auto"]', 'filters = ["kalman"]'), ["kalman", "open-field", "'auto'"]),
-        (('name = "tracker"', 'name = "pd"'), ["plan 'pd' cannot drive 'open-field'"]),
+        (
+            ('name = "tracker"', 'name = "pd"'),
+            ["scenario 'open-field'", "plan 'pd' cannot drive 'simple-car'", "point-mass"],
+        ),
         (('"mass_scale"', '"mass"'), ["unknown mismatch 'mass'", "mass_scale"]),
         (('"uniform"', '"gauss"'), ["unknown distribution 'gauss'"]),
         (("[0.0, 0.2]", "[0.0, -0.2]"), ["sweeps.0.magnitudes"]),
@@ -90,3 +93,15 @@ def test_bad_specs_get_one_located_line(change, fragments):
 def test_unknown_builtin_suite_lists_known():
     with pytest.raises(UnknownNameError, match="quick"):
         load_suite("slow")
+
+
+def test_a_plan_parameter_is_checked_against_the_factory_before_anything_runs():
+    text = GOOD.replace('name = "tracker"', 'name = "pd"\nparams = { kp = 1.0, bogus = 1 }', 1)
+    text = text.replace('["bug-trap", "open-field"]', '["bug-trap"]')
+    with pytest.raises(ConfigError) as info:
+        load(text)
+    message = str(info.value)
+    assert "\n" not in message
+    assert "plan 'pd' has no parameter 'bogus'; accepted parameters: kd, kp, lookahead, speed" in (
+        message
+    )

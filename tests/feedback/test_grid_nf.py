@@ -15,8 +15,6 @@ from wf_mujoco.feedback.grid import (
     check_navigation_function,
     dijkstra_navigation,
     execute,
-    fig_grid_plan,
-    fig_navigation_function,
     policy,
     progress_actions,
     wavefront,
@@ -124,7 +122,7 @@ def test_broken_navigation_functions_are_flagged():
     assert any("property 2" in m for m in check_navigation_function(island, bad))
 
 
-def test_from_scenario_and_figures():
+def test_from_scenario():
     sc = load("bug-trap")
     p = GridProblem.from_scenario(sc, 0.5, radius=0.3)
     assert p.shape == (40, 40) and p.start is not None
@@ -134,9 +132,6 @@ def test_from_scenario_and_figures():
     assert np.isfinite(phi[p.start]) and check_navigation_function(p, phi) == []
     point = GridProblem.from_scenario(sc, 0.5)
     assert point.free.sum() > p.free.sum()
-    small = GridProblem.from_text(MAP)
-    fig_grid_plan(small, policy(small, wavefront(small)))
-    fig_navigation_function(small, wavefront(small))
 
 
 def test_any_choice_of_progress_actions_reaches_the_goal():

@@ -9,7 +9,6 @@ from wf_mujoco.feedback.navigation import (
     ExactCostToGo,
     FastMarchingCostToGo,
     NavigationFunctionPlan,
-    fig_level_sets,
     integral_curves,
 )
 from wf_mujoco.geometry import Box, CollisionChecker, DiscFootprint, Workspace
@@ -109,15 +108,10 @@ def test_plan_actions_for_point_double_integrator_and_car():
     assert u[1, 1] < 0  # heading left of the field: steer right
 
 
-def test_fig_level_sets(bug_trap):
-    sc, _, exact = bug_trap
-    fig_level_sets(exact, sc.workspace, samples=30)
-
-
 def test_navigation_function_plan_by_name_reaches_the_goal_in_mujoco():
     """Fig. 12's feedback, executed in MuJoCo on the double integrator with a Kalman filter."""
     from wf_mujoco import scenarios
-    from wf_mujoco.sim.run import run_rollout
+    from wf_mujoco.assembly import run_rollout
 
     run = run_rollout(scenarios.load("bug-trap"), plan="navigation-function", filter="kalman")
     assert run.rollout.success, run.rollout.reason
@@ -126,7 +120,7 @@ def test_navigation_function_plan_by_name_reaches_the_goal_in_mujoco():
 def test_car_navigation_function_arrives_facing_the_goal_heading_in_mujoco():
     """open-field's goal is a pose facing north: the car descends G to the pre-goal point,
     then drives in along the goal heading, so it enters the goal region's heading band."""
-    from wf_mujoco.sim.run import run_rollout
+    from wf_mujoco.assembly import run_rollout
 
     sc = load("open-field")
     run = run_rollout(sc, plan="navigation-function")

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from wf_mujoco import scenarios
+from wf_mujoco.assembly import make_plan
 from wf_mujoco.errors import ConfigError, InfeasibleProblemError
-from wf_mujoco.feedback import make_plan
 from wf_mujoco.feedback.planned import periods_of, solve_scenario
 from wf_mujoco.planning import replay
 from wf_mujoco.sensing.base import PerfectState

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from wf_mujoco import scenarios
-from wf_mujoco.feedback import make_plan
+from wf_mujoco.assembly import make_plan
 from wf_mujoco.geometry import CollisionChecker, Disc, DiscFootprint, Workspace
 from wf_mujoco.sensing import PerfectState
 from wf_mujoco.sim.executor import execute

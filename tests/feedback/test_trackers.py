@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from wf_mujoco import scenarios, systems
+from wf_mujoco.assembly import make_plan, plan_names
 from wf_mujoco.errors import ConfigError, UnknownNameError
-from wf_mujoco.feedback import PDTracker, PurePursuit, make_plan, plan_names
+from wf_mujoco.feedback import PDTracker, PurePursuit
 
 
 @pytest.mark.parametrize("name", ["simple-car", "dubins", "diff-drive"])

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
-from matplotlib.figure import Figure
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
@@ -14,7 +13,6 @@ from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback.triangulation import (
     TriangulationField,
     TriangulationPlan,
-    fig_triangulation_field,
     integral_curves,
 )
 from wf_mujoco.geometry import Disc, Workspace
@@ -256,18 +254,10 @@ def test_plan_point_double_integrator_and_diff_drive(case):
         np.testing.assert_allclose(u[:, 0], -u[:, 1])
 
 
-def test_figure_draws_triangles_arrows_and_curves(case):
-    _, field = case
-    fig = fig_triangulation_field(field, curves=4)
-    assert isinstance(fig, Figure)
-    ax = fig.axes[0]
-    assert len(ax.collections) >= 1 and len(ax.lines) >= 4
-
-
 def test_triangulation_plan_by_name_reaches_the_goal_in_mujoco():
     """Fig. 11's field, executed in MuJoCo on the double integrator with a Kalman filter."""
     from wf_mujoco import scenarios
-    from wf_mujoco.sim.run import run_rollout
+    from wf_mujoco.assembly import run_rollout
 
     run = run_rollout(scenarios.load("bug-trap"), plan="triangulation", filter="kalman")
     assert run.rollout.success, run.rollout.reason
@@ -294,7 +284,7 @@ def test_recovery_direction_leads_back_into_the_field(case):
 def test_diff_drive_follows_the_field_through_the_maze_in_mujoco(smooth):
     """The differential drive in MuJoCo drifts off the shrunk free space at turns; the
     recovery direction brings it back, and the field reaches the goal."""
-    from wf_mujoco.feedback.registry import make_plan
+    from wf_mujoco.assembly import make_plan
     from wf_mujoco.sensing.base import PerfectState
     from wf_mujoco.sim.executor import execute
     from wf_mujoco.sim.world import TrueWorld

@@ -264,7 +264,7 @@ def test_value_iteration_plan_by_name_escapes_the_bug_trap_in_mujoco():
     """G* over (q, v) on the bug trap: its greedy plan (eq. (8)) reaches the goal in MuJoCo,
     sooner than the path tracker, which follows a shortest path at a cruise speed."""
     from wf_mujoco import scenarios
-    from wf_mujoco.sim.run import run_rollout
+    from wf_mujoco.assembly import run_rollout
 
     sc = scenarios.load("bug-trap")
     vi = run_rollout(sc, plan="value-iteration", filter="kalman").rollout
@@ -534,20 +534,20 @@ def test_plan_holds_each_action_for_dt_then_decides_again(dubins_solution):
 
 
 def test_value_iteration_plan_supports_cars_diff_drive_lander_and_double_integrator():
-    from wf_mujoco.feedback.registry import VALUE_ITERATION_SYSTEMS, plan_supports
-    from wf_mujoco.feedback.value_iteration import SCENARIO_SYSTEMS
+    from wf_mujoco import systems
+    from wf_mujoco.assembly import plan_supports
 
-    assert set(VALUE_ITERATION_SYSTEMS) == set(SCENARIO_SYSTEMS)
     for name in ("double-integrator", "simple-car", "dubins", "reeds-shepp", "diff-drive"):
-        assert plan_supports("value-iteration", name)
-    assert plan_supports("value-iteration", "lander")
-    assert not plan_supports("value-iteration", "car-trailers")
+        assert plan_supports("value-iteration", systems.make(name))
+    assert plan_supports("value-iteration", systems.make("lander"))
+    assert not plan_supports("value-iteration", systems.make("car-trailers"))
+    assert not plan_supports("value-iteration", systems.make("double-integrator", dim=3))
 
 
 def test_value_iteration_plan_errors_say_what_to_change():
     from wf_mujoco import scenarios
+    from wf_mujoco.assembly import make_plan
     from wf_mujoco.errors import ConfigError
-    from wf_mujoco.feedback import make_plan
 
     with pytest.raises(ConfigError, match="car-trailers"):
         make_plan("value-iteration", scenarios.load("trailer-yard"))
@@ -556,7 +556,7 @@ def test_value_iteration_plan_errors_say_what_to_change():
         make_plan("value-iteration", landing, cells=[61, 40, 9, 9])
     with pytest.raises(ConfigError, match="not both"):
         make_plan("value-iteration", landing, cells=[61, 90, 9, 9], shape=[61, 90, 9, 9])
-    with pytest.raises(ConfigError, match="bad parameters"):
+    with pytest.raises(ConfigError, match="no parameter 'cell'; accepted parameters: cells, "):
         make_plan("value-iteration", landing, cell=[61, 90, 9, 9])
 
 

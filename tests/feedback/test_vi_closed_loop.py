@@ -10,8 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from wf_mujoco import scenarios
-from wf_mujoco.feedback import make_plan
-from wf_mujoco.sensing import make_filter
+from wf_mujoco.assembly import make_filter, make_plan
 from wf_mujoco.sim.executor import execute
 from wf_mujoco.sim.world import TrueWorld
 

@@ -13,7 +13,18 @@ import pytest
 
 from wf_mujoco import scenarios
 from wf_mujoco.planning.base import STATUSES, Budget, PlanningProblem
-from wf_mujoco.planning.ompl_log import RUN_PROPERTIES, run_record, write_planning_log
+from wf_mujoco.planning.ompl_log import (
+    RUN_PROPERTIES,
+    experiment_properties,
+    ompl_value,
+    planner_block,
+    property_value,
+    run_record,
+    sql_name,
+    sql_type,
+    token,
+    write_planning_log,
+)
 from wf_mujoco.planning.registry import make_planner
 from wf_mujoco.planning.rrt import RRT
 
@@ -116,6 +127,26 @@ def test_planning_log_parses_back(read_log, tmp_path):
     assert math.isclose(ok["time"], sol.stats.time)
     with pytest.raises(ValueError, match="no runs"):
         write_planning_log(tmp_path / "y.log", "e", {}, time_limit=1.0)
+
+
+def test_ompl_log_format_helpers():
+    """The value formats both OMPL writers (planner runs and suites) share."""
+    assert [ompl_value(v) for v in (None, True, 0.1, math.inf, math.nan, 3)] == [
+        "", "1", "0.1", "", "", "3",
+    ]  # fmt: skip
+    assert sql_name("suite seed") == "suite_seed" and sql_name("9 lives") == "p_9_lives"
+    assert [sql_type(v) for v in (True, np.int64(1), 1.5, "x")] == [
+        "BOOLEAN", "INTEGER", "REAL", "TEXT",
+    ]  # fmt: skip
+    assert property_value("a = b\n c") == "a=b c" and property_value("") == "none"
+    assert token("my host") == "my_host" and token("") == "NO_NAME"
+    assert experiment_properties({"a b": 1}) == {"a_b": 1}
+    with pytest.raises(ValueError, match=r"seed clash.*rename them!"):
+        experiment_properties({"seed": 1}, hint="!")
+    assert planner_block("p", {"k": True}, (("x", "REAL"), ("n", "INTEGER")), [[0.5, None]]) == [
+        "p", "1 common properties", "k = 1", "2 properties for each run", "x REAL",
+        "n INTEGER", "1 runs", "0.5; ; ", ".",
+    ]  # fmt: skip
 
 
 def test_fig08_edges_end_at_their_vertices():

@@ -375,7 +375,7 @@ def test_registry():
     try:
         assert "rrt-test-alias" in planner_names()
     finally:
-        del PLANNERS["rrt-test-alias"]
+        PLANNERS.unregister("rrt-test-alias")
 
 
 @pytest.mark.parametrize(

@@ -7,8 +7,7 @@ import pytest
 from filterpy.stats import NEES
 
 from wf_mujoco import scenarios, systems
-from wf_mujoco.feedback import make_plan
-from wf_mujoco.sensing import make_filter
+from wf_mujoco.assembly import make_filter, make_plan
 from wf_mujoco.sensing.consistency import (
     ConsistencyRecorder,
     chi2_interval,

@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from wf_mujoco import scenarios
-from wf_mujoco.sim.run import run_rollout
+from wf_mujoco.assembly import run_rollout
 
 
 @pytest.mark.parametrize(

@@ -13,13 +13,13 @@ from scipy.optimize import least_squares
 
 from wf_mujoco import scenarios, systems
 from wf_mujoco.angles import wrap_angle
+from wf_mujoco.assembly import make_filter, run_rollout
 from wf_mujoco.errors import ConfigError
-from wf_mujoco.sensing import FullHistoryFilter, make_filter
+from wf_mujoco.sensing import FullHistoryFilter
 from wf_mujoco.sensing.history import DEFAULT_WINDOW, HistoryFilter
 from wf_mujoco.sensing.kalman import LinearKalman, discrete_matrices
 from wf_mujoco.sensing.measurement import MeasurementModel
 from wf_mujoco.sensing.nonlinear import ExtendedKalman
-from wf_mujoco.sim.run import run_rollout
 from wf_mujoco.sim.world import TrueWorld
 
 # ------------------------------------------------------------------ linear: the Kalman filter

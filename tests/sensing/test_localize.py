@@ -7,12 +7,11 @@ import pytest
 
 from wf_mujoco import scenarios
 from wf_mujoco.angles import wrap_angle
+from wf_mujoco.assembly import make_plan, run_rollout
 from wf_mujoco.errors import ConfigError
-from wf_mujoco.feedback import make_plan
 from wf_mujoco.sensing.consistency import simulate_matched
 from wf_mujoco.sensing.localize import aliases, informative_place, pose_grid
 from wf_mujoco.sensing.particle import ParticleFilter
-from wf_mujoco.sim.run import run_rollout
 
 PILLAR = np.array([10.8, 0.7])  # the room's one asymmetric feature, a 0.8 m box
 

@@ -7,14 +7,13 @@ import pytest
 
 from wf_mujoco import scenarios, systems
 from wf_mujoco.angles import wrap_angle
+from wf_mujoco.assembly import make_filter, run_rollout
 from wf_mujoco.errors import ConfigError
-from wf_mujoco.sensing import make_filter
 from wf_mujoco.sensing.kalman import LinearKalman, discrete_matrices
 from wf_mujoco.sensing.measurement import MeasurementModel
+from wf_mujoco.sensing.noise import process_noise
 from wf_mujoco.sensing.nonlinear import ExtendedKalman, UnscentedKalman, WheelOdometry
-from wf_mujoco.sensing.registry import process_noise
 from wf_mujoco.sim.gap import GapRow
-from wf_mujoco.sim.run import run_rollout
 from wf_mujoco.sim.sensors import SensorSuite
 from wf_mujoco.sim.world import TrueWorld
 

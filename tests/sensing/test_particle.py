@@ -7,8 +7,8 @@ import pytest
 
 from wf_mujoco import scenarios
 from wf_mujoco.angles import wrap_angle
+from wf_mujoco.assembly import make_filter
 from wf_mujoco.errors import ConfigError
-from wf_mujoco.sensing import make_filter
 from wf_mujoco.sensing.consistency import simulate_matched
 from wf_mujoco.sensing.particle import RESAMPLERS, ParticleFilter
 from wf_mujoco.sim.world import TrueWorld

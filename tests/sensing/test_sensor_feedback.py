@@ -6,11 +6,10 @@ import numpy as np
 import pytest
 
 from wf_mujoco import scenarios, systems
+from wf_mujoco.assembly import make_filter, run_rollout
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.evaluation.spec import load_suite, resolve_filter
-from wf_mujoco.sensing import make_filter
 from wf_mujoco.sensing.sensor_feedback import SensorFeedback
-from wf_mujoco.sim.run import run_rollout
 from wf_mujoco.sim.world import TrueWorld
 
 

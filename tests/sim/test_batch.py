@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from wf_mujoco import scenarios
-from wf_mujoco.feedback import make_plan
-from wf_mujoco.sensing import make_filter
+from wf_mujoco.assembly import make_filter, make_plan
 from wf_mujoco.sim.batch import BatchedWorlds, execute_batch
 from wf_mujoco.sim.executor import execute
 from wf_mujoco.sim.mismatch import MismatchSpec
@@ -55,3 +54,21 @@ def test_batched_equals_one_world_loop(name, filt, mismatch):
     if name == "bug-trap":
         assert {r.status for r in batched} == {"goal"}
         assert len({r.steps for r in batched}) > 1, "worlds should finish at different times"
+
+
+@pytest.mark.parametrize(("name", "filt"), [("bug-trap", "kalman"), ("dubins-corridor", "ukf")])
+def test_one_world_execute_is_the_batched_loop_on_a_batch_of_one(name, filt):
+    sc = scenarios.load(name)
+    spec = MismatchSpec.parse(["mass_scale=uniform:0.3", "sensor_noise_scale=2"])
+    world = TrueWorld(sc, mismatch=spec, seed=21)
+    one = execute(
+        world, make_plan("tracker", sc), make_filter(filt, world), horizon=2.0, info={"k": 1}
+    )
+    worlds = BatchedWorlds(sc, [21], mismatch=spec, nthread=1)
+    (batched,) = execute_batch(
+        worlds, make_plan("tracker", sc), make_filter(filt, worlds), horizon=2.0, info=[{"k": 1}]
+    )
+    assert (one.status, one.reason, one.events) == (batched.status, batched.reason, batched.events)
+    assert one.info == batched.info
+    for key in FIELDS:
+        np.testing.assert_array_equal(getattr(one, key), getattr(batched, key), err_msg=key)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from wf_mujoco import scenarios
-from wf_mujoco.feedback import OpenLoop, Plan, make_plan, rest_action
+from wf_mujoco.assembly import make_plan
+from wf_mujoco.feedback import OpenLoop, Plan, rest_action
 from wf_mujoco.geometry import GoalRegion
 from wf_mujoco.sensing.base import PerfectState
 from wf_mujoco.sim.executor import Rollout, execute

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from wf_mujoco import scenarios
-from wf_mujoco.feedback import Plan, make_plan
-from wf_mujoco.sensing import PerfectState, make_filter
+from wf_mujoco.assembly import make_filter, make_plan
+from wf_mujoco.feedback import Plan
+from wf_mujoco.sensing import PerfectState
 from wf_mujoco.sim.executor import execute
 from wf_mujoco.sim.mismatch import MismatchSpec
 from wf_mujoco.sim.world import TrueWorld

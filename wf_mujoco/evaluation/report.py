@@ -13,7 +13,6 @@ import datetime
 import html
 import math
 import re
-import socket
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
@@ -21,9 +20,14 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from wf_mujoco import __version__
 from wf_mujoco.evaluation.records import CELL_KEYS, METRICS, STATUSES
 from wf_mujoco.evaluation.stats import summarize, wilson_interval
+from wf_mujoco.planning.ompl_log import (
+    experiment_properties,
+    log_header,
+    planner_block,
+    save_log,
+)
 from wf_mujoco.render.figures import save_figure
 
 BOX_METRICS = ("final_error", "time_to_goal", "tracking_error")
@@ -436,24 +440,6 @@ OMPL_RUN_PROPERTIES = (
 )
 """The properties of each run (rollout) in the OMPL log, as ``(name, SQL type)``."""
 
-# columns ompl_benchmark_statistics.py puts in its experiments table itself
-_OMPL_EXPERIMENT_COLUMNS = frozenset(
-    {
-        "id",
-        "name",
-        "totaltime",
-        "timelimit",
-        "memorylimit",
-        "runcount",
-        "version",
-        "hostname",
-        "cpuinfo",
-        "date",
-        "seed",
-        "setup",
-    }
-)
-
 
 def write_ompl_benchmark_log(
     rows: Iterable[Mapping],
@@ -488,13 +474,7 @@ def write_ompl_benchmark_log(
     rows = list(rows)
     if not rows:
         raise ValueError("no rows to write; OMPL logs need at least one run")
-    info = {_sql_name(k): v for k, v in (experiment_info or {}).items()}
-    clashes = sorted(set(info) & _OMPL_EXPERIMENT_COLUMNS)
-    if clashes:
-        raise ValueError(
-            f"experiment_info keys {', '.join(clashes)} clash with the columns OMPL's parser "
-            "writes itself; rename them (e.g. suite_seed)"
-        )
+    info = experiment_properties(experiment_info, hint=" (e.g. suite_seed)")
     cells: dict[tuple, list[Mapping]] = {}
     for row in rows:
         cells.setdefault(tuple(row[k] for k in CELL_KEYS), []).append(row)
@@ -503,29 +483,20 @@ def write_ompl_benchmark_log(
     several_mismatches = len({(k[0], k[3], k[4]) for k in keys}) > len({k[0] for k in keys})
     runs = [_ompl_run(r, control_period) for r in rows]
     times = [t for t in (run[3] for run in runs) if isinstance(t, float) and math.isfinite(t)]
-    total = float(np.nansum([_float(r.get("wall_time")) for r in rows]))
-    start = start_time or datetime.datetime.now()
-    setup_text = setup if setup is not None else "".join(f"{k} = {v}\n" for k, v in info.items())
-
-    out = [
-        f"wf_mujoco version {__version__}",
-        f"Experiment {_token(suite_name)}",
-        f"{len(info)} experiment properties",
-        *(f"{k} {_sql_type(v)} = {_property_value(v)}" for k, v in info.items()),
-        f"Running on {_token(host or socket.gethostname())}",
-        f"Starting at {start.strftime('%Y-%m-%d %H:%M:%S')}",
-        "<<<|",
-        *setup_text.rstrip("\n").splitlines(),
-        "|>>>",
-        f"{int(seed)} is the random seed",
-        f"{max(times, default=0.0)!r} seconds per run",
-        "0.0 MB per run",
-        f"{max(len(v) for v in cells.values())} runs per planner",
-        f"{total!r} seconds spent to collect the data",
-        "1 enum type",
-        "status|" + "|".join(STATUSES),
-        f"{len(keys)} planners",
-    ]
+    out = log_header(
+        suite_name,
+        info,
+        statuses=STATUSES,
+        planners=len(keys),
+        runs_per_planner=max(len(v) for v in cells.values()),
+        # the longest rollout stands in for the time limit, which suites do not have
+        time_limit=max(times, default=0.0),
+        total_time=float(np.nansum([_float(r.get("wall_time")) for r in rows])),
+        seed=seed,
+        setup=setup,
+        host=host,
+        start_time=start_time,
+    )
     index = {id(r): i for i, r in enumerate(rows)}
     for key in keys:
         scenario, plan, filt, mismatch, distribution, magnitude = key
@@ -534,19 +505,10 @@ def write_ompl_benchmark_log(
             name = f"{scenario} {name}"
         if several_mismatches:
             name = f"{name} {mismatch}/{distribution}"
-        out.append(name.replace("\n", " "))
-        out.append(f"{len(CELL_KEYS)} common properties")
-        out += [f"{k} = {_property_value(v)}" for k, v in zip(CELL_KEYS, key, strict=True)]
-        out.append(f"{len(OMPL_RUN_PROPERTIES)} properties for each run")
-        out += [f"{p} {t}" for p, t in OMPL_RUN_PROPERTIES]
-        out.append(f"{len(cells[key])} runs")
-        for row in cells[key]:
-            out.append("".join(f"{_ompl_value(v)}; " for v in runs[index[id(row)]]))
-        out.append(".")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(out) + "\n", encoding="utf-8")
-    return path
+        common = dict(zip(CELL_KEYS, key, strict=True))
+        values = [runs[index[id(row)]] for row in cells[key]]
+        out += planner_block(name.replace("\n", " "), common, OMPL_RUN_PROPERTIES, values)
+    return save_log(path, out)
 
 
 def _ompl_run(row: Mapping, control_period: float | None) -> list[object]:
@@ -567,44 +529,3 @@ def _ompl_run(row: Mapping, control_period: float | None) -> list[object]:
         _float(row.get("control_effort")),
         None if steps is None else int(steps),
     ]
-
-
-def _ompl_value(value: object) -> str:
-    """One value of a run line: booleans as 0/1, NaN/inf/None empty (the parser's NULL)."""
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return str(int(value))
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else ""
-    return str(value)
-
-
-def _sql_name(name: str) -> str:
-    """``name`` as an SQL column name (what the parser's ``ALTER TABLE ... ADD`` needs)."""
-    ident = re.sub(r"\W+", "_", str(name)).strip("_") or "property"
-    return f"p_{ident}" if ident[0].isdigit() else ident
-
-
-def _sql_type(value: object) -> str:
-    """The SQL type of an experiment property's value."""
-    if isinstance(value, bool):
-        return "BOOLEAN"
-    if isinstance(value, int | np.integer):
-        return "INTEGER"
-    if isinstance(value, float | np.floating):
-        return "REAL"
-    return "TEXT"
-
-
-def _property_value(value: object) -> str:
-    """A property's value on one line (the parser splits on the first `` = ``)."""
-    if isinstance(value, bool):
-        return str(int(value))
-    # an empty value would leave no " = " on the line, which the parser needs
-    return " ".join(str(value).split()).replace(" = ", "=") or "none"
-
-
-def _token(text: str) -> str:
-    """``text`` as one whitespace-free token (the parser keeps a line's last token only)."""
-    return "_".join(str(text).split()) or "NO_NAME"

@@ -50,8 +50,8 @@ def report_suite(
     Raises:
         RuntimeError: a re-simulated rollout does not reproduce its stored metrics.
     """
+    from wf_mujoco.assembly import render_run
     from wf_mujoco.evaluation.resim import resimulate
-    from wf_mujoco.sim.run import render_run
 
     info = store.suite_info()
     spec = load_suite_text(info["spec_text"], origin=f"{info['name']} (stored)")

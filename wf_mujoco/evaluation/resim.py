@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 from wf_mujoco import scenarios
+from wf_mujoco.assembly import RolloutRun, planned_path
 from wf_mujoco.evaluation.metrics import rollout_metrics
 from wf_mujoco.evaluation.spec import SuiteSpec
-from wf_mujoco.sim.run import RolloutRun, planned_path
 
 
 def resimulate(spec: SuiteSpec, row: dict) -> tuple[RolloutRun, bool]:
@@ -16,8 +16,7 @@ def resimulate(spec: SuiteSpec, row: dict) -> tuple[RolloutRun, bool]:
     Returns:
         (the run, whether its metrics reproduce the stored ones exactly).
     """
-    from wf_mujoco.feedback import make_plan
-    from wf_mujoco.sensing import make_filter
+    from wf_mujoco.assembly import make_filter, make_plan
     from wf_mujoco.sim.executor import execute
     from wf_mujoco.sim.world import TrueWorld
 

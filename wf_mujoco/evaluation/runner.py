@@ -11,7 +11,6 @@ worker, several, or Dask.
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -50,13 +49,6 @@ def _spec(text: str, origin: str) -> SuiteSpec:
     return load_suite_text(text, origin=origin)
 
 
-@lru_cache(maxsize=64)
-def _plan(scenario: str, name: str, params: str):
-    from wf_mujoco.feedback import make_plan
-
-    return make_plan(name, scenarios.load(scenario), **json.loads(params))
-
-
 def run_task(text: str, origin: str, task: Task, trajectories: str | None = None) -> list[dict]:
     """Run one task and return its rows (one per rollout); never raises for a rollout.
 
@@ -65,9 +57,7 @@ def run_task(text: str, origin: str, task: Task, trajectories: str | None = None
         task: the cell and rollout indices.
         trajectories: directory for ``.npz`` records (per ``keep_trajectories``), or None.
     """
-    from wf_mujoco.sensing import make_filter
-    from wf_mujoco.sim.batch import BatchedWorlds, execute_batch
-    from wf_mujoco.sim.run import planned_path
+    from wf_mujoco.assembly.cells import run_cell
 
     spec = _spec(text, origin)
     cell = spec.cells()[task.cell]
@@ -80,20 +70,20 @@ def run_task(text: str, origin: str, task: Task, trajectories: str | None = None
     t0 = time.perf_counter()
     try:
         sc = scenarios.load(cell.scenario)
-        plan = _plan(
-            cell.scenario, cell.plan_entry.name, json.dumps(cell.plan_entry.params, sort_keys=True)
-        )
-        worlds = BatchedWorlds(sc, seeds, mismatch=cell.spec, nthread=1)
-        rollouts = execute_batch(
-            worlds,
-            plan,
-            make_filter(cell.filter, worlds),
+        ran = run_cell(
+            sc,
+            cell.plan_entry.name,
+            cell.plan_entry.params,
+            cell.filter,
+            cell.spec,
+            seeds,
             horizon=spec.horizon,
             wall_limit=spec.time_limit,
             info=[
                 {"suite": spec.name, "cell": cell.key, "index": i, "seed": s}
                 for i, s in zip(task.indices, seeds, strict=True)
             ],
+            cache_key=cell.scenario,
         )
     except Exception as exc:  # a cell that cannot even start: every rollout is an error
         reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:500]
@@ -102,9 +92,9 @@ def run_task(text: str, origin: str, task: Task, trajectories: str | None = None
             _error_row(base, i, s, reason, wall) for i, s in zip(task.indices, seeds, strict=True)
         ]
     wall = (time.perf_counter() - t0) / len(task.indices)
-    reference = planned_path(plan)
+    reference = ran.reference
     rows = []
-    for i, seed, r, sample in zip(task.indices, seeds, rollouts, worlds.samples, strict=True):
+    for i, seed, r, sample in zip(task.indices, seeds, ran.rollouts, ran.samples, strict=True):
         status = suite_status(r)
         row = base | {
             "index": i,

@@ -47,9 +47,19 @@ from typing import Any
 import numpy as np
 
 from wf_mujoco import scenarios as scenario_lib
+from wf_mujoco.assembly import (
+    FILTERS,
+    PLANS,
+    PSEUDO_FILTERS,
+    check_filter,
+    check_plan,
+    filter_names,
+    plan_names,
+    resolve_filter,
+)
+from wf_mujoco.assembly.cells import mismatch_applies
 from wf_mujoco.errors import ConfigError, UnknownNameError
 from wf_mujoco.evaluation.records import METRICS, cell_key
-from wf_mujoco.feedback.registry import plan_names, plan_supports
 from wf_mujoco.scenarios.toml_tools import (
     TomlSource,
     as_float,
@@ -58,9 +68,7 @@ from wf_mujoco.scenarios.toml_tools import (
     check_keys,
     require,
 )
-from wf_mujoco.sensing import filter_names
-from wf_mujoco.sensing.kalman import LINEAR_SYSTEMS
-from wf_mujoco.sim.mismatch import DISTRIBUTIONS, MISMATCH_KINDS, MismatchSpec
+from wf_mujoco.sim.mismatch import DISTRIBUTIONS, MISMATCH_KINDS, MismatchSpec, mismatch_kind
 
 TOP_KEYS = [
     "name",
@@ -204,30 +212,6 @@ class SuiteSpec:
         return len(self.cells()) * self.rollouts
 
 
-def mismatch_applies(name: str, system) -> bool:
-    """Whether mismatch ``name`` acts on ``system``'s robot (thrusters, wheels, hitches)."""
-    from wf_mujoco.sim.robots import geometry_keys
-
-    if name in ("thrust_scale", "thrust_misalignment"):
-        return system.name == "lander"
-    if name != "none" and MISMATCH_KINDS[name].kind == "rebuild":
-        return name in geometry_keys(system)
-    return True
-
-
-PSEUDO_FILTERS = ("auto", "estimate")
-
-
-def resolve_filter(name: str, system) -> str:
-    """``auto`` → ``kalman`` for the linear systems, ``perfect`` otherwise; ``estimate`` →
-    ``kalman`` for the linear systems, ``ukf`` otherwise (always a filtered estimate)."""
-    if name == "auto":
-        return "kalman" if system.name in LINEAR_SYSTEMS else "perfect"
-    if name == "estimate":
-        return "kalman" if system.name in LINEAR_SYSTEMS else "ukf"
-    return name
-
-
 def load_suite_text(
     text: str, *, origin: str = "<string>", default_name: str = "suite"
 ) -> SuiteSpec:
@@ -259,14 +243,20 @@ def load_suite_text(
             )
     filters = tuple(_str_list(doc.get("filters", ["auto"]), src, "filters"))
     for f in filters:
-        if f not in PSEUDO_FILTERS and f not in filter_names():
+        if f in PSEUDO_FILTERS:
+            continue
+        try:
+            FILTERS.get(f)
+        except UnknownNameError:
             raise UnknownNameError(
                 "filter",
                 f,
                 [*filter_names(), *PSEUDO_FILTERS],
                 source=src.where("filters"),
                 key="filters",
-            )
+            ) from None
+        except ConfigError as exc:  # a plugin that does not import
+            raise src.error("filters", exc.detail) from None
 
     plans = _plans(doc, src)
     sweeps = _sweeps(doc, src)
@@ -302,19 +292,15 @@ def _check_combinations(spec: SuiteSpec, src: TomlSource) -> None:
     for sc_name in spec.scenarios:
         system = scenario_lib.load(sc_name).system
         for i, plan in enumerate(spec.plans):
-            if not plan_supports(plan.name, system.name):
-                raise src.error(
-                    f"plans.{i}.name",
-                    f"plan {plan.name!r} cannot drive {sc_name!r} ({system.name}); "
-                    "use 'tracker', which picks the system's tracker",
-                )
+            try:
+                check_plan(plan.name, system, plan.params)
+            except ConfigError as exc:
+                raise src.error(f"plans.{i}", f"scenario {sc_name!r}: {exc.detail}") from None
         for f in spec.filters:
-            if resolve_filter(f, system) == "kalman" and system.name not in LINEAR_SYSTEMS:
-                raise src.error(
-                    "filters",
-                    f"filter 'kalman' needs a linear system, not {sc_name!r} ({system.name}); "
-                    "use 'auto' or 'perfect'",
-                )
+            try:
+                check_filter(resolve_filter(f, system), system)
+            except ConfigError as exc:
+                raise src.error("filters", f"scenario {sc_name!r}: {exc.detail}") from None
 
 
 def _plans(doc: dict, src: TomlSource) -> tuple[PlanEntry, ...]:
@@ -327,14 +313,18 @@ def _plans(doc: dict, src: TomlSource) -> tuple[PlanEntry, ...]:
         table = as_table(table, src, section)
         check_keys(table, ["name", "params", "label"], src, section)
         name = as_str(require(table, "name", src, section), src, f"{section}.name")
-        if name not in plan_names():
+        try:
+            PLANS.get(name)
+        except UnknownNameError:
             raise UnknownNameError(
                 "plan",
                 name,
                 plan_names(),
                 source=src.where(f"{section}.name"),
                 key=f"{section}.name",
-            )
+            ) from None
+        except ConfigError as exc:  # a plugin that does not import
+            raise src.error(f"{section}.name", exc.detail) from None
         params = as_table(table.get("params", {}), src, f"{section}.params")
         label = as_str(table.get("label", name), src, f"{section}.label")
         if label in labels:
@@ -356,14 +346,18 @@ def _sweeps(doc: dict, src: TomlSource) -> tuple[Sweep, ...]:
         table = as_table(table, src, section)
         check_keys(table, ["mismatch", "distribution", "magnitudes"], src, section)
         name = as_str(require(table, "mismatch", src, section), src, f"{section}.mismatch")
-        if name not in MISMATCH_KINDS:
+        try:
+            mismatch_kind(name)
+        except UnknownNameError:
             raise UnknownNameError(
                 "mismatch",
                 name,
                 MISMATCH_KINDS,
                 source=src.where(f"{section}.mismatch"),
                 key=f"{section}.mismatch",
-            )
+            ) from None
+        except ConfigError as exc:  # a plugin that does not import
+            raise src.error(f"{section}.mismatch", exc.detail) from None
         dist = as_str(table.get("distribution", "uniform"), src, f"{section}.distribution")
         if dist not in DISTRIBUTIONS:
             raise src.error(

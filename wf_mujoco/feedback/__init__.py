@@ -2,8 +2,8 @@
 
 Navigation functions on grids (Figs. 9–10) and in polygonal workspaces (Fig. 12),
 triangulation vector fields (Fig. 11), value and policy iteration (III.B), the
-baseline trackers (pure pursuit, PD), open-loop action sequences and replanning; plans
-are built by name with :func:`make_plan`.
+baseline trackers (pure pursuit, PD), open-loop action sequences and replanning. Plans
+are built by name in the composition layer, :func:`wf_mujoco.assembly.make_plan`.
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ from wf_mujoco.feedback.navigation import (
     NavigationFunctionPlan,
 )
 from wf_mujoco.feedback.open_loop import OpenLoop, rest_action
-from wf_mujoco.feedback.registry import make_plan, plan_names
 from wf_mujoco.feedback.trackers import PDTracker, PurePursuit
 from wf_mujoco.feedback.triangulation import TriangulationField, TriangulationPlan
 from wf_mujoco.feedback.value_iteration import (
@@ -51,8 +50,6 @@ __all__ = [
     "check_navigation_function",
     "dijkstra_like",
     "dijkstra_navigation",
-    "make_plan",
-    "plan_names",
     "policy",
     "policy_iteration",
     "rest_action",

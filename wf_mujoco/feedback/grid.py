@@ -19,7 +19,6 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.geometry import CollisionChecker, DiscFootprint
@@ -37,8 +36,6 @@ __all__ = [
     "check_navigation_function",
     "dijkstra_navigation",
     "execute",
-    "fig_grid_plan",
-    "fig_navigation_function",
     "policy",
     "progress_actions",
     "successor_values",
@@ -99,6 +96,16 @@ class GridProblem:
     def shape(self) -> tuple[int, int]:
         """``(H, W)``."""
         return self.free.shape  # type: ignore[return-value]
+
+    @property
+    def moves(self) -> np.ndarray:
+        """``(4, 2)`` (d_row, d_col) of the four motions, indexed by action (:data:`MOVES`)."""
+        return MOVES
+
+    @property
+    def terminate(self) -> int:
+        """The terminate action (:data:`TERMINATE`); the motions are the actions below it."""
+        return TERMINATE
 
     @property
     def goal_mask(self) -> np.ndarray:
@@ -332,48 +339,3 @@ def execute(
         r, c = r2, c2
         path.append((r, c))
     return path
-
-
-def _draw_grid(ax, problem: GridProblem) -> None:
-    h, w = problem.shape
-    ax.imshow(~problem.free, cmap="Greys", vmin=0, vmax=1.4, extent=(-0.5, w - 0.5, h - 0.5, -0.5))
-    gr, gc = np.nonzero(problem.goal_mask)
-    ax.scatter(gc, gr, marker="s", s=60, color="tab:green", zorder=3, label="goal")
-    if problem.start is not None:
-        ax.scatter(*problem.start[::-1], marker="o", s=60, color="tab:blue", zorder=3)
-    ax.set_xticks([])
-    ax.set_yticks([])
-
-
-def fig_grid_plan(problem: GridProblem, actions: np.ndarray, *, title: str = "") -> Figure:
-    """Fig. 9: the plan's action in every cell as an arrow (a dot for terminate)."""
-    h, w = problem.shape
-    fig = Figure(figsize=(0.35 * w + 1, 0.35 * h + 0.6), layout="constrained")
-    ax = fig.add_subplot()
-    _draw_grid(ax, problem)
-    rows, cols = np.nonzero((actions >= 0) & (actions < TERMINATE))
-    mv = MOVES[actions[rows, cols]]
-    ax.quiver(cols, rows, mv[:, 1], mv[:, 0], angles="xy", scale_units="xy", scale=1.6, pivot="mid")
-    ax.set_title(title or "feedback plan (Fig. 9)")
-    return fig
-
-
-def fig_navigation_function(problem: GridProblem, phi: np.ndarray, *, title: str = "") -> Figure:
-    """Fig. 10: φ as a colour map, with its value written in each cell of small grids."""
-    h, w = problem.shape
-    fig = Figure(figsize=(0.35 * w + 1.8, 0.35 * h + 0.6), layout="constrained")
-    ax = fig.add_subplot()
-    _draw_grid(ax, problem)
-    shown = np.ma.masked_invalid(np.where(problem.free, phi, np.nan))
-    im = ax.imshow(
-        np.ma.masked_where(~np.isfinite(shown), shown),
-        cmap="viridis_r",
-        extent=(-0.5, w - 0.5, h - 0.5, -0.5),
-        alpha=0.8,
-    )
-    fig.colorbar(im, ax=ax, label="φ")
-    if h * w <= 1600:
-        for r, c in np.argwhere(problem.free & np.isfinite(phi)):
-            ax.text(c, r, f"{phi[r, c]:.0f}", ha="center", va="center", fontsize=6)
-    ax.set_title(title or "navigation function (Fig. 10)")
-    return fig

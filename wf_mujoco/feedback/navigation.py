@@ -20,7 +20,6 @@ from abc import ABC, abstractmethod
 import numpy as np
 import shapely
 import skfmm
-from matplotlib.figure import Figure
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
@@ -28,14 +27,12 @@ from wf_mujoco.angles import wrap_angle
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback.base import Plan
 from wf_mujoco.geometry import Workspace
-from wf_mujoco.render.figures import GOAL_COLOR, draw_workspace
 
 __all__ = [
     "CostToGo",
     "ExactCostToGo",
     "FastMarchingCostToGo",
     "NavigationFunctionPlan",
-    "fig_level_sets",
     "free_region",
     "integral_curves",
 ]
@@ -99,6 +96,10 @@ class CostToGo(ABC):
         """Whether points ``(..., 2)`` lie in the closed free region (up to rounding)."""
         p = np.asarray(points, dtype=float)
         return shapely.intersects_xy(self._free_closed, p[..., 0], p[..., 1])
+
+    def integral_curves(self, starts: np.ndarray, **kwargs) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`integral_curves` of this G from ``starts`` ``(N, 2)`` (same keywords)."""
+        return integral_curves(self, starts, **kwargs)
 
     @abstractmethod
     def __call__(self, points: np.ndarray) -> np.ndarray:
@@ -285,6 +286,11 @@ def _field(cost_to_go: CostToGo, p: np.ndarray) -> np.ndarray:
     return np.where(ok, -grad / np.where(ok, n, 1.0), 0.0)
 
 
+def _is_planar_point_mass(system) -> bool:
+    """A mass pushed freely in the plane, x = (q1, q2, v1, v2) (not the thruster lander)."""
+    return {"point-mass", "planar"} <= system.tags and "thrusters" not in system.tags
+
+
 class NavigationFunctionPlan(Plan):
     """Feedback down a navigation function: ẋ = −speed ∇G/‖∇G‖ (Fig. 12).
 
@@ -347,7 +353,7 @@ class NavigationFunctionPlan(Plan):
         self.reference = None
         if system is None:
             self._kind = "point"
-        elif system.name == "double-integrator" and system.state_dim == 4:
+        elif _is_planar_point_mass(system):
             self._kind = "double-integrator"
         elif hasattr(system, "wheelbase") and system.heading_index is not None:
             self._kind = "car"
@@ -429,46 +435,3 @@ def integral_curves(
         done |= np.linalg.norm(p - cost_to_go.goal, axis=1) <= tol
         out.append(p.copy())
     return np.stack(out), done
-
-
-def fig_level_sets(
-    cost_to_go: CostToGo,
-    workspace: Workspace | None = None,
-    *,
-    starts: np.ndarray | None = None,
-    samples: int = 80,
-    levels: int = 20,
-    rng: np.random.Generator | None = None,
-    title: str = "",
-) -> Figure:
-    """Fig. 12(b): level sets of G, the goal, and integral curves from ``starts``.
-
-    ``starts`` ``(K, 2)`` default to 8 random free points (``rng``, seed 0).
-    """
-    ws = workspace if workspace is not None else cost_to_go.workspace
-    xmin, ymin, xmax, ymax = ws.bounds
-    xs, ys = np.linspace(xmin, xmax, samples), np.linspace(ymin, ymax, samples)
-    gx, gy = np.meshgrid(xs, ys)
-    g = cost_to_go(np.stack([gx.ravel(), gy.ravel()], -1)).reshape(gx.shape)
-    fig = Figure(figsize=(6, 6 * (ymax - ymin) / (xmax - xmin) + 0.4), layout="constrained")
-    ax = fig.add_subplot()
-    draw_workspace(ax, ws)
-    finite = np.isfinite(g)
-    if finite.any():
-        cs = ax.contour(
-            gx, gy, np.ma.masked_invalid(g), levels=levels, cmap="viridis", linewidths=0.8
-        )
-        fig.colorbar(cs, ax=ax, label="cost-to-go G [m]")
-    if starts is None:
-        rng = rng if rng is not None else np.random.default_rng(0)
-        pts = ws.sample_free_points(64, rng)
-        starts = pts[np.isfinite(cost_to_go(pts))][:8]
-    if len(starts):
-        step = 0.005 * max(xmax - xmin, ymax - ymin)
-        curves, _ = integral_curves(cost_to_go, starts, step=step, max_steps=4000)
-        for k in range(curves.shape[1]):
-            ax.plot(curves[:, k, 0], curves[:, k, 1], color="tab:red", lw=1.2)
-        ax.plot(*np.asarray(starts).T, "o", color="tab:red", ms=3)
-    ax.plot(*cost_to_go.goal, "*", color=GOAL_COLOR, ms=14, label="goal")
-    ax.set_title(title or "navigation function: level sets of G (Fig. 12)")
-    return fig

@@ -92,8 +92,7 @@ def planned_plan(
     observed) or ``"tracker"`` (the system's path tracker along the solution's positions,
     with ``tracker`` parameters); tracking needs a forward-only path for the cars.
     """
-    from wf_mujoco.feedback.registry import PD_SYSTEMS, _pursuit_defaults
-    from wf_mujoco.feedback.trackers import PDTracker, PurePursuit
+    from wf_mujoco.feedback.reference import system_tracker
     from wf_mujoco.planning.base import replay
 
     if execution not in EXECUTIONS:
@@ -110,16 +109,13 @@ def planned_plan(
     else:
         ix, iy = system.config_indices[:2]
         path = solution.states[:, [ix, iy]]
-        if system.name in PD_SYSTEMS:
-            plan = PDTracker(system, path, **(tracker or {}))
-        else:
-            speeds = solution.actions[:, 0] if len(solution.actions) else np.ones(1)
-            if system.name != "diff-drive" and (speeds < 0).any():
-                raise ConfigError(
-                    f"plan {planner!r}: the solution reverses, which a path tracker cannot "
-                    "follow; use execution = 'open-loop'"
-                )
-            plan = PurePursuit(system, path, **(_pursuit_defaults(scenario) | (tracker or {})))
+        speeds = solution.actions[:, 0] if len(solution.actions) else np.ones(1)
+        if "steered" in system.tags and (speeds < 0).any():
+            raise ConfigError(
+                f"plan {planner!r}: the solution reverses, which a path tracker cannot "
+                "follow; use execution = 'open-loop'"
+            )
+        plan = system_tracker(scenario, path, **(tracker or {}))
         plan.reference = solution.states
     plan.name = f"{planner}/{execution}"
     plan.solution = solution

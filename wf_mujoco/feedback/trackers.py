@@ -114,7 +114,7 @@ class PurePursuit(Plan):
         self.goal_tolerance = float(goal_tolerance)
         self.max_bearing = float(max_bearing)
         self.reference = None
-        self.is_diff_drive = system.name == "diff-drive"
+        self.is_diff_drive = "differential" in system.tags
 
     def reset(self, batch: int = 1) -> None:
         self.path.reset(batch)
@@ -183,7 +183,7 @@ class PDTracker(Plan):
         self.path = _PathProgress(path)
         self.kp, self.kd = float(kp), float(kd)
         self.speed, self.lookahead = float(speed), float(lookahead)
-        self.is_lander = system.name == "lander"
+        self.is_lander = "thrusters" in system.tags
         self.reference = None
 
     def reset(self, batch: int = 1) -> None:

@@ -33,7 +33,6 @@ from collections.abc import Callable
 import numpy as np
 import shapely
 import triangle
-from matplotlib.figure import Figure
 from matplotlib.tri import TrapezoidMapTriFinder, Triangulation
 
 from wf_mujoco.angles import wrap_angle
@@ -44,7 +43,6 @@ from wf_mujoco.geometry import Disc, Workspace
 __all__ = [
     "TriangulationField",
     "TriangulationPlan",
-    "fig_triangulation_field",
     "integral_curves",
 ]
 
@@ -292,6 +290,10 @@ class TriangulationField:
         out[off] = _unit(inward + field(q + 1e-3 * inward))
         return out
 
+    def integral_curves(self, starts: np.ndarray, **kwargs) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`integral_curves` of this field from ``starts`` ``(N, 2)`` (same keywords)."""
+        return integral_curves(self, starts, **kwargs)
+
     def flow_neighbors(self) -> np.ndarray:
         """``(K, 3)``: across each edge, the neighbour the flow crosses to or from, or −1.
 
@@ -451,13 +453,14 @@ class TriangulationPlan(Plan):
         self.speed, self.gain = float(speed), float(gain)
         self.lookahead, self.slow_radius = float(lookahead), float(slow_radius)
         name = getattr(system, "name", None)
+        tags = getattr(system, "tags", frozenset())
         if system is None:
             self.mode = "point"
-        elif name == "double-integrator":
+        elif {"point-mass", "planar"} <= tags and "thrusters" not in tags:
             self.mode = "double-integrator"
-        elif name == "diff-drive":
+        elif "differential" in tags:
             self.mode = "diff-drive"
-        elif getattr(system, "heading_index", None) is not None and hasattr(system, "wheelbase"):
+        elif "steered" in tags and getattr(system, "heading_index", None) is not None:
             self.mode = "car"
         else:
             raise ConfigError(
@@ -496,39 +499,3 @@ class TriangulationPlan(Plan):
         u = np.stack([(v - 0.5 * b * omega) / r, (v + 0.5 * b * omega) / r], -1)
         over = np.max(np.abs(u), axis=1, keepdims=True) / sys_.wheel_speed_max
         return u / np.maximum(over, 1.0)
-
-
-def fig_triangulation_field(
-    field: TriangulationField,
-    *,
-    curves: int = 12,
-    smooth: bool = False,
-    seed: int = 0,
-    size: tuple[float, float] = (6.0, 6.0),
-) -> Figure:
-    """Fig. 11: the triangles, one arrow per triangle, and a few integral curves."""
-    from wf_mujoco.render.figures import draw_workspace
-
-    fig = Figure(figsize=size, layout="constrained")
-    ax = fig.add_subplot()
-    draw_workspace(ax, field.workspace)
-    ax.triplot(field.vertices[:, 0], field.vertices[:, 1], field.triangles, color="0.6", lw=0.4)
-    d = field.directions
-    c = field.centroids
-    scale = 0.8 * field.inradii
-    ax.quiver(
-        c[:, 0], c[:, 1], scale * d[:, 0], scale * d[:, 1],
-        angles="xy", scale_units="xy", scale=1.0, color="tab:blue", width=0.003,
-    )  # fmt: skip
-    rng = np.random.default_rng(seed)
-    starts = c[rng.choice(len(c), size=min(curves, len(c)), replace=False)]
-    paths, _ = integral_curves(field, starts, smooth=smooth)
-    for k in range(paths.shape[1]):
-        ax.plot(paths[:, k, 0], paths[:, k, 1], color="tab:orange", lw=1.2)
-        ax.plot(*starts[k], "o", color="tab:orange", ms=3)
-    ax.plot(*field.goal, "*", color="tab:green", ms=14, label="goal")
-    kind = "smooth" if smooth else "piecewise-constant"
-    ax.set_title(f"Triangulation feedback ({len(field.triangles)} triangles, {kind})", fontsize=10)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    return fig

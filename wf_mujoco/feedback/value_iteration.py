@@ -570,15 +570,14 @@ STAGE_COST_NAMES = tuple(STAGE_COSTS)
 
 # ------------------------------------------------------------------ scenarios
 
-SCENARIO_SYSTEMS = (
-    "double-integrator",
-    "simple-car",
-    "dubins",
-    "reeds-shepp",
-    "diff-drive",
-    "lander",
-)
-"""Systems :func:`scenario_value_function` picks a grid, Δt and U_d for."""
+SCENARIO_REQUIRES = ("car|differential|point-mass", "planar")
+"""The tags of the systems :func:`scenario_value_function` picks a grid, Δt and U_d for:
+the cars, the differential drive, the planar double integrator and the lander."""
+
+
+def _supported(system) -> bool:
+    tags = system.tags
+    return ("car" in tags or "differential" in tags or "point-mass" in tags) and "planar" in tags
 
 
 def scenario_defaults(scenario) -> dict[str, Any]:
@@ -597,21 +596,20 @@ def scenario_defaults(scenario) -> dict[str, Any]:
     from wf_mujoco.planning.grid import half_width
 
     system = scenario.system
-    if system.name not in SCENARIO_SYSTEMS or (
-        system.name == "double-integrator" and system.state_dim != 4
-    ):
+    if not _supported(system):
         raise ConfigError(
-            f"value-iteration plans are built for {', '.join(SCENARIO_SYSTEMS)} (the double "
-            f"integrator planar), not {system.name!r} (n={system.state_dim}); use 'tracker' "
-            "(value_iteration() itself takes any system)"
+            "value-iteration plans are built for planar cars, differential drives and point "
+            f"masses (tags {' and '.join(SCENARIO_REQUIRES)}), not {system.name!r} "
+            f"(tags: {', '.join(sorted(system.tags))}); use 'tracker' (value_iteration() "
+            "itself takes any system)"
         )
     tol = np.asarray(scenario.goal.tolerance, dtype=float)
     ix, iy = system.config_indices[:2]
     xmin, ymin, xmax, ymax = scenario.workspace.bounds
-    if system.name == "double-integrator":
+    if "point-mass" in system.tags and "thrusters" not in system.tags:
         spacing = [(xmax - xmin) / 50, (ymax - ymin) / 50, 0.5, 0.5]
         return {"spacing": spacing, "dt": 0.5, "speed_bound": 2.0}
-    if system.name == "lander":
+    if "thrusters" in system.tags:
         pos = np.minimum(2.0 * tol[[ix, iy]], half_width(scenario))
         spacing = [pos[0], pos[1], 0.5, 0.5]
         return {
@@ -644,7 +642,7 @@ def lander_actions(system, accel: float) -> np.ndarray | None:
 def _default_dt(system, grid: Grid) -> float:
     """Δt (s) for a car or differential drive: one heading cell per step at full steer
     (cars), one position cell per step at full speed (differential drive)."""
-    if system.name == "diff-drive":
+    if "differential" in system.tags:
         return float(min(grid.spacing[:2]) / (system.wheel_speed_max * system.wheel_radius))
     return float(grid.spacing[system.heading_index] * system.turning_radius / system.speed_max)
 

@@ -48,7 +48,7 @@ from wf_mujoco.planning.primitives import (
     StateLatticePlanner,
 )
 from wf_mujoco.planning.reachability import Tree, reachability_tree
-from wf_mujoco.planning.registry import make_planner, planner_names, register_planner
+from wf_mujoco.planning.registry import PLANNERS, make_planner, planner_names, register_planner
 from wf_mujoco.planning.ric import (
     InevitableCollision,
     RicStats,
@@ -84,6 +84,7 @@ from wf_mujoco.planning.steering import (
 __all__ = [
     "BUDGET_EXHAUSTED",
     "DEFAULT_TIME_BOUNDS",
+    "PLANNERS",
     "RRT",
     "SEARCH_EXHAUSTED",
     "SOLVED",

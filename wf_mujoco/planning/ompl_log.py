@@ -1,16 +1,19 @@
-"""Planner runs written as OMPL benchmark logs, for ``ompl_benchmark_statistics.py`` and
-Planner Arena.
+"""OMPL benchmark logs: the text format, and planner runs written in it.
 
-The format is the one :func:`wf_mujoco.evaluation.report.write_ompl_benchmark_log`
-writes for suites (OMPL's ``Benchmark::saveResultsToStream``), and the value helpers are
-shared with it. Here each planner is a planner and each run one ``solve`` call, with
-:data:`RUN_PROPERTIES`; ``status`` is an enum over the Solution statuses.
+The format is the one OMPL's ``Benchmark::saveResultsToStream`` writes and
+``ompl_benchmark_statistics.py`` (hence Planner Arena) reads. The format helpers here —
+value formatting, SQL names and types, the header and the planner blocks — are shared
+with :func:`wf_mujoco.evaluation.report.write_ompl_benchmark_log`, which writes suites
+(each cell a planner). :func:`write_planning_log` writes planner runs: each planner is a
+planner and each run one ``solve`` call, with :data:`RUN_PROPERTIES`; ``status`` is an
+enum over the Solution statuses.
 """
 
 from __future__ import annotations
 
 import datetime
 import math
+import re
 import socket
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -18,17 +21,194 @@ from pathlib import Path
 import numpy as np
 
 from wf_mujoco import __version__
-from wf_mujoco.evaluation.report import (
-    _OMPL_EXPERIMENT_COLUMNS,
-    _ompl_value,
-    _property_value,
-    _sql_name,
-    _sql_type,
-    _token,
-)
 from wf_mujoco.planning.base import STATUSES, Solution
 
-__all__ = ["RUN_PROPERTIES", "run_record", "write_planning_log"]
+__all__ = [
+    "OMPL_EXPERIMENT_COLUMNS",
+    "RUN_PROPERTIES",
+    "experiment_properties",
+    "log_header",
+    "ompl_value",
+    "planner_block",
+    "property_value",
+    "run_record",
+    "save_log",
+    "sql_name",
+    "sql_type",
+    "token",
+    "write_planning_log",
+]
+
+OMPL_EXPERIMENT_COLUMNS = frozenset(
+    {
+        "id",
+        "name",
+        "totaltime",
+        "timelimit",
+        "memorylimit",
+        "runcount",
+        "version",
+        "hostname",
+        "cpuinfo",
+        "date",
+        "seed",
+        "setup",
+    }
+)
+"""Columns ``ompl_benchmark_statistics.py`` puts in its experiments table itself, so
+experiment properties may not use these names."""
+
+
+def ompl_value(value: object) -> str:
+    """One value of a run line: booleans as 0/1, NaN/inf/None empty (the parser's NULL)."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return str(int(value))
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ""
+    return str(value)
+
+
+def sql_name(name: str) -> str:
+    """``name`` as an SQL column name (what the parser's ``ALTER TABLE ... ADD`` needs)."""
+    ident = re.sub(r"\W+", "_", str(name)).strip("_") or "property"
+    return f"p_{ident}" if ident[0].isdigit() else ident
+
+
+def sql_type(value: object) -> str:
+    """The SQL type of an experiment property's value."""
+    if isinstance(value, bool):
+        return "BOOLEAN"
+    if isinstance(value, int | np.integer):
+        return "INTEGER"
+    if isinstance(value, float | np.floating):
+        return "REAL"
+    return "TEXT"
+
+
+def property_value(value: object) -> str:
+    """A property's value on one line (the parser splits on the first `` = ``)."""
+    if isinstance(value, bool):
+        return str(int(value))
+    # an empty value would leave no " = " on the line, which the parser needs
+    return " ".join(str(value).split()).replace(" = ", "=") or "none"
+
+
+def token(text: str) -> str:
+    """``text`` as one whitespace-free token (the parser keeps a line's last token only)."""
+    return "_".join(str(text).split()) or "NO_NAME"
+
+
+def experiment_properties(
+    experiment_info: Mapping[str, object] | None, *, hint: str = ""
+) -> dict[str, object]:
+    """Experiment properties keyed by :func:`sql_name`, checked against
+    :data:`OMPL_EXPERIMENT_COLUMNS`.
+
+    Args:
+        experiment_info: name → bool/int/float/str, or None for none.
+        hint: appended to the error message, e.g. `` (e.g. suite_seed)``.
+
+    Raises:
+        ValueError: a name clashes with a column the parser writes itself.
+    """
+    info = {sql_name(k): v for k, v in (experiment_info or {}).items()}
+    clashes = sorted(set(info) & OMPL_EXPERIMENT_COLUMNS)
+    if clashes:
+        raise ValueError(
+            f"experiment_info keys {', '.join(clashes)} clash with the columns OMPL's parser "
+            f"writes itself; rename them{hint}"
+        )
+    return info
+
+
+def log_header(
+    experiment: str,
+    properties: Mapping[str, object],
+    *,
+    statuses: Sequence[str],
+    planners: int,
+    runs_per_planner: int,
+    time_limit: float,
+    total_time: float,
+    seed: int = 0,
+    setup: str | None = None,
+    host: str | None = None,
+    start_time: datetime.datetime | None = None,
+) -> list[str]:
+    """The lines of a log before its planner blocks.
+
+    Args:
+        experiment: the experiment's name (made one token).
+        properties: experiment properties from :func:`experiment_properties`.
+        statuses: the values of the one enum, ``status``.
+        planners: how many planner blocks follow.
+        runs_per_planner: the largest number of runs of a planner.
+        time_limit: seconds allowed per run.
+        total_time: seconds spent collecting the data.
+        seed: the benchmark's random seed.
+        setup: text of the setup block; ``properties`` as ``name = value`` lines when None.
+        host, start_time: where and when it ran; this machine and now by default.
+    """
+    start = start_time or datetime.datetime.now()
+    setup_text = (
+        setup if setup is not None else "".join(f"{k} = {v}\n" for k, v in properties.items())
+    )
+    return [
+        f"wf_mujoco version {__version__}",
+        f"Experiment {token(experiment)}",
+        f"{len(properties)} experiment properties",
+        *(f"{k} {sql_type(v)} = {property_value(v)}" for k, v in properties.items()),
+        f"Running on {token(host or socket.gethostname())}",
+        f"Starting at {start.strftime('%Y-%m-%d %H:%M:%S')}",
+        "<<<|",
+        *setup_text.rstrip("\n").splitlines(),
+        "|>>>",
+        f"{int(seed)} is the random seed",
+        f"{float(time_limit)!r} seconds per run",
+        "0.0 MB per run",
+        f"{int(runs_per_planner)} runs per planner",
+        f"{float(total_time)!r} seconds spent to collect the data",
+        "1 enum type",
+        "status|" + "|".join(statuses),
+        f"{int(planners)} planners",
+    ]
+
+
+def planner_block(
+    name: str,
+    common: Mapping[str, object],
+    properties: Sequence[tuple[str, str]],
+    runs: Sequence[Sequence[object]],
+) -> list[str]:
+    """The lines of one planner: its name, common properties, run properties and runs.
+
+    Args:
+        name: the planner's name, on one line (callers normalise whitespace).
+        common: the planner's common properties, name → value.
+        properties: the run properties as ``(name, SQL type)``.
+        runs: per run, its values in the order of ``properties`` (None for no value).
+    """
+    return [
+        name,
+        f"{len(common)} common properties",
+        *(f"{k} = {property_value(v)}" for k, v in common.items()),
+        f"{len(properties)} properties for each run",
+        *(f"{p} {t}" for p, t in properties),
+        f"{len(runs)} runs",
+        *("".join(f"{ompl_value(v)}; " for v in run) for run in runs),
+        ".",
+    ]
+
+
+def save_log(path: str | Path, lines: Sequence[str]) -> Path:
+    """Write ``lines`` as a log file (UTF-8, parent directories created); returns its path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
 
 RUN_PROPERTIES = (
     ("time", "REAL"),
@@ -86,50 +266,26 @@ def write_planning_log(
     """
     if not runs or not any(runs.values()):
         raise ValueError("no runs to write; OMPL logs need at least one run")
-    info = {_sql_name(k): v for k, v in (experiment_info or {}).items()}
-    clashes = sorted(set(info) & _OMPL_EXPERIMENT_COLUMNS)
-    if clashes:
-        raise ValueError(
-            f"experiment_info keys {', '.join(clashes)} clash with the columns OMPL's parser "
-            "writes itself; rename them"
-        )
-    start = start_time or datetime.datetime.now()
-    setup_text = setup if setup is not None else "".join(f"{k} = {v}\n" for k, v in info.items())
+    info = experiment_properties(experiment_info)
     total = sum(float(r.get("time") or 0.0) for rs in runs.values() for r in rs)
-    out = [
-        f"wf_mujoco version {__version__}",
-        f"Experiment {_token(experiment)}",
-        f"{len(info)} experiment properties",
-        *(f"{k} {_sql_type(v)} = {_property_value(v)}" for k, v in info.items()),
-        f"Running on {_token(host or socket.gethostname())}",
-        f"Starting at {start.strftime('%Y-%m-%d %H:%M:%S')}",
-        "<<<|",
-        *setup_text.rstrip("\n").splitlines(),
-        "|>>>",
-        f"{int(seed)} is the random seed",
-        f"{float(time_limit)!r} seconds per run",
-        "0.0 MB per run",
-        f"{max(len(v) for v in runs.values())} runs per planner",
-        f"{total!r} seconds spent to collect the data",
-        "1 enum type",
-        "status|" + "|".join(STATUSES),
-        f"{sum(1 for v in runs.values() if v)} planners",
-    ]
+    out = log_header(
+        experiment,
+        info,
+        statuses=STATUSES,
+        planners=sum(1 for v in runs.values() if v),
+        runs_per_planner=max(len(v) for v in runs.values()),
+        time_limit=time_limit,
+        total_time=total,
+        seed=seed,
+        setup=setup,
+        host=host,
+        start_time=start_time,
+    )
     for name, records in runs.items():
-        if not records:
-            continue
-        out.append(" ".join(str(name).split()))
-        out.append("0 common properties")
-        out.append(f"{len(RUN_PROPERTIES)} properties for each run")
-        out += [f"{p} {t}" for p, t in RUN_PROPERTIES]
-        out.append(f"{len(records)} runs")
-        for rec in records:
-            out.append("".join(f"{_ompl_value(_value(rec, p))}; " for p, _ in RUN_PROPERTIES))
-        out.append(".")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(out) + "\n", encoding="utf-8")
-    return path
+        if records:
+            values = [[_value(rec, p) for p, _ in RUN_PROPERTIES] for rec in records]
+            out += planner_block(" ".join(str(name).split()), {}, RUN_PROPERTIES, values)
+    return save_log(path, out)
 
 
 def _value(record: Mapping[str, object], prop: str) -> object:

@@ -135,16 +135,16 @@ class HeadingLattice:
 
 
 def _unicycle(system) -> str:
-    """Which unicycle-like family ``system`` belongs to, for turning twists into actions."""
-    from wf_mujoco.systems import DifferentialDrive, SimpleCar
-
-    if isinstance(system, SimpleCar):
-        return "car"
-    if isinstance(system, DifferentialDrive):
-        return "diff-drive"
+    """Which unicycle-like family ``system`` belongs to, for turning twists into actions:
+    its tag ``"car"`` (simple-car, dubins, reeds-shepp) or ``"differential"``
+    (diff-drive); see :data:`wf_mujoco.systems.base.TAGS`."""
+    for tag in ("car", "differential"):
+        if tag in system.tags:
+            return tag
     raise ConfigError(
-        f"lattice primitives are built for cars and the differential drive (state "
-        f"(x, y, θ)); {system.name!r} is neither — use CellSearch or LatticePlanner"
+        f"lattice primitives are built for systems tagged 'car' (simple-car, dubins, "
+        f"reeds-shepp) or 'differential' (diff-drive), state (x, y, θ); {system.name!r} "
+        f"(tags {sorted(system.tags)}) is neither — use CellSearch or LatticePlanner"
     )
 
 
@@ -252,13 +252,16 @@ class PrimitiveLibrary:
         speed the curvature allows.
 
         Args:
-            system: a simple car (dubins, reeds-shepp, simple-car) or a diff-drive.
+            system: tagged "car" (dubins, reeds-shepp, simple-car) or "differential"
+                (diff-drive).
             resolution: grid side [m].
             headings: 8 or 16.
             radius: arc radius [m]; default the car's turning radius, or 2 grid sides for
                 the differential drive. It must be ≥ the car's turning radius.
-            reverse: add reversed copies (default: when the system can back up).
-            spins: spins on the spot to the neighbouring headings (default: diff-drive).
+            reverse: add reversed copies (default: a car tagged "reverses", and the
+                differential drive).
+            spins: spins on the spot to the neighbouring headings (default: the systems
+                tagged "differential").
             reach: the largest offset searched [cells]; default enough for a quarter turn.
         """
         try:
@@ -278,17 +281,22 @@ class PrimitiveLibrary:
                     f"radius={radius!r} m is below the turning radius {r_min:.4g} m of "
                     f"{system.name!r}; use a larger radius"
                 )
-            back = system.speed_min < 0 if reverse is None else bool(reverse)
-            if back and system.speed_min >= 0:
-                raise ConfigError(f"{system.name!r} cannot reverse (speed_min >= 0)")
+            back = "reverses" in system.tags if reverse is None else bool(reverse)
+            if back and "reverses" not in system.tags:
+                raise ConfigError(
+                    f"{system.name!r} cannot reverse (no tag 'reverses': speed_min >= 0)"
+                )
         else:
             radius = 2 * res if radius is None else float(radius)
             back = True if reverse is None else bool(reverse)
         if not (math.isfinite(radius) and radius > 0):
             raise ConfigError(f"radius must be a distance > 0 m; got {radius!r}")
-        spin = (kind == "diff-drive") if spins is None else bool(spins)
-        if spin and kind != "diff-drive":
-            raise ConfigError(f"{system.name!r} cannot spin on the spot; pass spins=False")
+        spin = (kind == "differential") if spins is None else bool(spins)
+        if spin and kind != "differential":
+            raise ConfigError(
+                f"{system.name!r} cannot spin on the spot (spins need the tag 'differential'); "
+                "pass spins=False"
+            )
         m = reach if reach is not None else max(3, math.ceil(1.5 * radius / res) + 1)
         H = lat.count
         th = lat.headings

@@ -62,7 +62,8 @@ def point_mass_accelerations(system) -> tuple[np.ndarray, np.ndarray]:
     if n != 4 or tuple(system.config_indices) != (0, 1):
         raise ConfigError(
             f"system {system.name!r} is not a planar point mass (q1, q2, v1, v2); X_ric is "
-            "available for the double integrator (dim=2) and the lander"
+            "available for systems tagged 'point-mass' and 'planar' with that state (the "
+            "double integrator (dim=2), the lander)"
         )
     lo, hi = system.action_lower, system.action_upper
     if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
@@ -80,7 +81,8 @@ def point_mass_accelerations(system) -> tuple[np.ndarray, np.ndarray]:
     ):
         raise ConfigError(
             f"system {system.name!r} is not q̈ = a(u) with a affine in u; X_ric is available "
-            "for the double integrator (dim=2) and the lander"
+            "for systems tagged 'point-mass' and 'linear' (the double integrator (dim=2), "
+            "the lander)"
         )
     return f[:, 2:].min(axis=0), f[:, 2:].max(axis=0)
 

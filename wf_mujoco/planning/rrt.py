@@ -683,22 +683,32 @@ class ShootingConnect:
 def _steering_connect(system) -> ConnectFn | None:
     """Exact steering from :mod:`wf_mujoco.planning.steering` for this system, if any.
 
-    Dubins and Reeds–Shepp paths for the cars (``path.actions(system)``), the synchronised
-    bang-bang profile for the double integrator; the result is replayed with
-    ``system.step`` and its motions checked.
-    """
-    name = getattr(system, "name", "")
-    radius = getattr(system, "turning_radius", None)
-    if name == "dubins":
+    Chosen by the system's tags (:data:`wf_mujoco.systems.base.TAGS`), not its name:
 
-        def solver(a, b):
-            return steering.dubins(a, b, radius)
-    elif name == "reeds-shepp" or (name == "simple-car" and system.speed_min < 0):
+    * ``"car"`` and ``"reverses"`` (reeds-shepp, a simple-car with speed_min < 0):
+      Reeds–Shepp paths (``path.actions(system)``);
+    * ``"car"`` without ``"reverses"`` and speeds u_s ∈ [0, 1] m/s (dubins): Dubins paths,
+      whose forward-only arcs at unit speed take as many seconds as metres, so the path
+      length is the connection's time;
+    * ``"point-mass"`` without ``"thrusters"`` and an ``accel_max`` (double-integrator:
+      q̈ = u, |u_i| ≤ accel_max): the synchronised bang-bang profile.
+
+    The result is replayed with ``system.step`` and its motions checked.
+    """
+    tags = getattr(system, "tags", frozenset())
+    radius = getattr(system, "turning_radius", None)
+    point_mass = False
+    if "car" in tags and "reverses" in tags:
 
         def solver(a, b):
             return steering.reeds_shepp(a, b, radius)
-    elif name == "double-integrator":
-        d = system.dim
+    elif "car" in tags and system.speed_min == 0.0 and system.speed_max == 1.0:
+
+        def solver(a, b):
+            return steering.dubins(a, b, radius)
+    elif "point-mass" in tags and "thrusters" not in tags and hasattr(system, "accel_max"):
+        d = system.state_dim // 2
+        point_mass = True
 
         def solver(a, b):
             return steering.bang_bang_synchronised(a[:d], a[d:], b[:d], b[d:], system.accel_max)
@@ -708,7 +718,7 @@ def _steering_connect(system) -> ConnectFn | None:
     def connect(problem, x_from, x_to, rng):
         try:
             path = solver(np.asarray(x_from), np.asarray(x_to))
-            if name == "double-integrator":
+            if point_mass:
                 actions, durations = path.actions()
             else:
                 actions, durations = path.actions(system)

@@ -206,18 +206,19 @@ class SteeringPath:
     def actions(self, system: Any, speed: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Piecewise-constant actions that drive a car-like ``system`` along the path.
 
-        ``system`` has ``wheelbase``, ``phi_max``, ``speed_min``, ``speed_max`` and actions
-        u = (u_s, u_φ) (simple-car, dubins, reeds-shepp). Arcs use the steering angle
+        ``system`` carries the tag ``"steered"`` (so it has ``wheelbase``, ``phi_max``,
+        ``speed_min``, ``speed_max``) and actions u = (u_s, u_φ) (simple-car, dubins,
+        reeds-shepp; car-trailers: its tractor). Arcs use the steering angle
         atan(L / r), which needs r ≥ the system's turning radius. Forward segments run at
         ``speed`` (default ``speed_max``), reverse ones at −``speed`` (default ``speed_min``).
         Zero-length segments are dropped. Returns actions ``(K, 2)`` [m/s, rad] and
         durations ``(K,)`` [s]; ``system.step`` over them reproduces :meth:`state_at`.
         """
-        needed = ("wheelbase", "phi_max", "speed_min", "speed_max")
-        if any(not hasattr(system, a) for a in needed) or system.action_dim != 2:
+        if "steered" not in getattr(system, "tags", ()) or system.action_dim != 2:
             raise ConfigError(
-                f"{getattr(system, 'name', system)!r} is not a car-like system; use one of "
-                "'simple-car', 'dubins', 'reeds-shepp'"
+                f"{getattr(system, 'name', system)!r} is not a car-like system; use a system "
+                "tagged 'steered' with actions (u_s, u_φ), e.g. 'simple-car', 'dubins', "
+                "'reeds-shepp'"
             )
         steer = math.atan(system.wheelbase / self.radius)
         if steer > system.phi_max * (1.0 + 1e-12):

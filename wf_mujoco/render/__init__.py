@@ -1,7 +1,13 @@
-"""Figures of the tutorial's concepts (matplotlib) and offscreen MuJoCo video."""
+"""Figures of the tutorial's scenarios and concepts (matplotlib) and offscreen MuJoCo video."""
 
 from __future__ import annotations
 
+from wf_mujoco.render.concepts import (
+    fig_grid_plan,
+    fig_level_sets,
+    fig_navigation_function,
+    fig_triangulation_field,
+)
 from wf_mujoco.render.figures import (
     draw_footprint,
     draw_goal,
@@ -26,6 +32,10 @@ __all__ = [
     "draw_scenario",
     "draw_trajectory",
     "draw_workspace",
+    "fig_grid_plan",
+    "fig_level_sets",
+    "fig_navigation_function",
+    "fig_triangulation_field",
     "iter_frames",
     "render_frames",
     "render_rollout",

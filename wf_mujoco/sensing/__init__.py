@@ -1,10 +1,11 @@
 """Sensing (Section IV): information states and the filters κ that update them.
 
-Filters built by name for a world's sensors (:func:`make_filter`: perfect state, the
-Kalman filter, filterpy's EKF and UKF, a particle filter, the full-history I-state with
-its full-information estimate) with NEES/NIS consistency checks; the I-space framework
-in small discrete worlds (history and counter I-states, :func:`run_discrete`); grid
-exploration with a partial-map I-state (Fig. 14); gap navigation trees (Figs. 15–16).
+Filters κ for a world's sensors (built by name with :func:`wf_mujoco.assembly.make_filter`):
+perfect state, the Kalman filter, filterpy's EKF and UKF, a particle filter, the
+full-history I-state with its full-information estimate, with NEES/NIS consistency
+checks; the I-space framework in small discrete worlds (history and counter I-states,
+:func:`run_discrete`); grid exploration with a partial-map I-state (Fig. 14); gap
+navigation trees (Figs. 15–16).
 
 ``FullHistoryFilter`` is :class:`wf_mujoco.sensing.history.HistoryFilter`, the history
 I-state of the MuJoCo loop; ``HistoryFilter`` here is the discrete one of
@@ -46,9 +47,9 @@ from wf_mujoco.sensing.istate import (
 )
 from wf_mujoco.sensing.kalman import LinearKalman
 from wf_mujoco.sensing.measurement import MeasurementModel, RangeMap
+from wf_mujoco.sensing.noise import process_noise
 from wf_mujoco.sensing.nonlinear import ExtendedKalman, UnscentedKalman, WheelOdometry
 from wf_mujoco.sensing.particle import ParticleFilter
-from wf_mujoco.sensing.registry import filter_names, make_filter, process_noise
 from wf_mujoco.sensing.sensor_feedback import SensorFeedback
 
 __all__ = [
@@ -78,9 +79,7 @@ __all__ = [
     "consistency",
     "explore",
     "explore_polygon",
-    "filter_names",
     "is_consistent",
-    "make_filter",
     "nees",
     "nis",
     "process_noise",

@@ -1,4 +1,5 @@
-"""A Kalman filter (filterpy) for the linear systems: the double integrator and the lander.
+"""A Kalman filter (filterpy) for the systems tagged "linear": the double integrator and
+the lander.
 
 Both are double integrators in discrete time, x_{k+1} = F x_k + G a(u_k) with the
 acceleration a(u) known from the action (eq. (4) for the lander: thrusts over mass minus
@@ -17,13 +18,15 @@ from filterpy.kalman import KalmanFilter
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.sensing.base import Filter
 
-LINEAR_SYSTEMS = ("double-integrator", "lander")
+LINEAR_TAG = "linear"
+"""The tag (:data:`wf_mujoco.systems.base.TAGS`) of the systems the Kalman filter accepts."""
 
 
 def acceleration(system, u: np.ndarray) -> np.ndarray:
-    """The model's acceleration ``(B, d)`` [m/s²] for actions ``(B, m)``."""
+    """The model's acceleration ``(B, d)`` [m/s²] for actions ``(B, m)``: the thrusts over
+    the mass minus gravity for a system tagged "thrusters" (the lander), else the action."""
     u = np.atleast_2d(u)
-    if system.name == "lander":
+    if "thrusters" in system.tags:
         ax = (u[:, 0] * system.thrust_left - u[:, 1] * system.thrust_right) / system.mass
         az = u[:, 2] * system.thrust_up / system.mass - system.gravity
         return np.stack([ax, az], -1)
@@ -42,7 +45,7 @@ class LinearKalman(Filter):
     """filterpy's KalmanFilter, one per world, for the double integrator and the lander.
 
     Args:
-        system: a DoubleIntegrator or the Lander.
+        system: a system tagged "linear" (a DoubleIntegrator or the Lander).
         dt: control period [s].
         measured: observation index → measured state index (e.g. ``{0: 0, 1: 1}`` for a
             position fix).
@@ -63,10 +66,11 @@ class LinearKalman(Filter):
         *,
         accel_sigma: float = 0.1,
     ):
-        if system.name not in LINEAR_SYSTEMS:
+        if LINEAR_TAG not in system.tags:
             raise ConfigError(
-                f"the Kalman filter needs a linear system ({', '.join(LINEAR_SYSTEMS)}), not "
-                f"{system.name!r}; use the EKF/UKF or the perfect-state filter"
+                f"the Kalman filter needs a linear system, tagged {LINEAR_TAG!r} (such as the "
+                f"double integrator and the lander), not {system.name!r} (tags "
+                f"{sorted(system.tags)}); use the EKF/UKF or the perfect-state filter"
             )
         self.system = system
         self.n = system.state_dim

@@ -2,8 +2,7 @@
 
 >>> from wf_mujoco import scenarios
 >>> from wf_mujoco.sim import TrueWorld, execute, MismatchSpec
->>> from wf_mujoco.feedback import make_plan
->>> from wf_mujoco.sensing import make_filter
+>>> from wf_mujoco.assembly import make_filter, make_plan
 >>> sc = scenarios.load("bug-trap")
 >>> world = TrueWorld(sc, mismatch=MismatchSpec.parse(["mass_scale=uniform:0.2"]), seed=1)
 >>> rollout = execute(world, make_plan("tracker", sc), make_filter("kalman", world))
@@ -19,7 +18,6 @@ from wf_mujoco.sim.gap import measure_gap
 from wf_mujoco.sim.mismatch import MISMATCH_KINDS, MismatchSample, MismatchSpec
 from wf_mujoco.sim.model_world import ModelWorld
 from wf_mujoco.sim.robots import adapter_for, robot_spec
-from wf_mujoco.sim.run import render_run, run_rollout
 from wf_mujoco.sim.scene import Scene, build_scene
 from wf_mujoco.sim.sensors import Bias, Dropout, GaussianNoise, SensorNoise, SensorSuite
 from wf_mujoco.sim.world import TrueWorld, build_world_model
@@ -44,7 +42,5 @@ __all__ = [
     "execute",
     "execute_batch",
     "measure_gap",
-    "render_run",
     "robot_spec",
-    "run_rollout",
 ]

@@ -5,16 +5,20 @@ noise stream, latency and initial-state error, drawn exactly as :class:`TrueWorl
 draws them from the same seed. Model-kind mismatch goes into per-simulation model fields
 (``Batch.expand``); when a world needs a rebuilt robot (wheel radius, wheelbase, ...),
 every world runs on its own compiled model (``Batch.set_models``).
-:func:`execute_batch` is the closed loop of :func:`wf_mujoco.sim.executor.execute` for
-all worlds at once: the plan and the filter are called once per period on the batch.
-World i's rollout equals ``execute(TrueWorld(scenario, seed=seeds[i], ...))`` bit for bit.
+
+:func:`execute_batch` runs the executor's one closed loop
+(:func:`wf_mujoco.sim.executor._closed_loop`, which :func:`~wf_mujoco.sim.executor.execute`
+runs on a batch of one) on all worlds at once: the plan and the filter are called once
+per period on the batch. World i's rollout equals
+``execute(TrueWorld(scenario, seed=seeds[i], ...))`` bit for bit. An exception of the
+plan, the filter or the simulator never leaves :func:`execute_batch`: it ends the worlds
+that were active in the failing call as ``diverged``, with a reason naming what raised,
+and the others keep their records (see :mod:`wf_mujoco.sim.executor`).
 """
 
 from __future__ import annotations
 
 import copy
-import math
-import time
 from collections import deque
 from collections.abc import Sequence
 from typing import Any
@@ -23,7 +27,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from wf_mujoco.sim.executor import Rollout, _Diagnostics, violations
+from wf_mujoco.sim.executor import Rollout, _closed_loop
 from wf_mujoco.sim.mismatch import (
     MismatchSample,
     MismatchSpec,
@@ -194,96 +198,19 @@ def execute_batch(
     last values and are no longer stepped). ``wall_limit`` [s of wall time] stops the
     worlds still running with status ``time-limit``. ``choose`` picks among the plan's
     progress actions, as in :func:`execute`.
+
+    A batched call of the plan or the filter that raises ends every world active in it
+    as ``diverged`` ("the plan raised ValueError: ..."); a failing ``apply`` ends the
+    worlds it stepped ("the simulator raised ..."). Worlds that had already ended keep
+    their rollouts; ``KeyboardInterrupt`` propagates.
     """
-    deadline = None if wall_limit is None else time.perf_counter() + wall_limit
-    scenario = worlds.scenario
-    system = scenario.system
-    horizon = horizon if horizon is not None else scenario.true_world.horizon
-    steps = max(1, math.ceil(horizon / worlds.control_period - 1e-9))
-    B, n, m = worlds.nsim, system.state_dim, system.action_dim
-    p = len(worlds.observation_names)
-    times = np.full((B, steps + 1), np.nan)
-    states, estimates = np.full((B, steps + 1, n), np.nan), np.full((B, steps + 1, n), np.nan)
-    obs, actions = np.full((B, steps + 1, p), np.nan), np.full((B, steps, m), np.nan)
-    end: list[tuple[int, str, str] | None] = [None] * B
-    diag = _Diagnostics(B)
-
-    def stop(i: int, k: int, status: str, reason: str) -> None:
-        end[i] = (k, status, reason)
-
-    worlds.reset()
-    plan.reset(B)
-    times[:, 0], states[:, 0], obs[:, 0] = worlds.time, worlds.state(), worlds.observe()
-    filt.reset(np.tile(scenario.start, (B, 1)), prior_cov)
-    plan.attach(filt)
-    estimates[:, 0] = filt.update(None, obs[:, 0], states[:, 0])
-    eta = estimates[:, 0].copy()  # each world's latest information state
-    diag.filter_step(system, filt, states[:, 0], estimates[:, 0], np.arange(B))
-    hit = worlds.collided()
-    for i in range(B):
-        if hit[i] or not scenario.is_free(states[i, 0]):
-            stop(i, 0, "collision", "the start state is in collision")
-
-    for k in range(steps):
-        active = np.array([e is None for e in end])
-        if not active.any():
-            break
-        if deadline is not None and time.perf_counter() > deadline:
-            for i in np.flatnonzero(active):
-                stop(i, k, "time-limit", f"stopped at the wall-time limit of {wall_limit:g} s")
-            break
-        if choose is None:
-            u = np.asarray(plan.action(eta, float(worlds.time)), dtype=float)
-        else:
-            u = choose.pick(plan, eta, float(worlds.time), actions[:, k - 1] if k else None)
-        bad = active & ~np.isfinite(u).all(axis=1)
-        for i in np.flatnonzero(bad):
-            stop(i, k, "diverged", f"the plan returned a non-finite action {u[i]}")
-        active &= ~bad
-        diag.clipped += active & violations(np.nan_to_num(u), system)
-        u = np.clip(np.nan_to_num(u), system.action_lower, system.action_upper)
-        worlds.apply(u, active)
-        actions[active, k] = u[active]
-        t, x, y = worlds.time, worlds.state(), worlds.observe()
-        times[active, k + 1], states[active, k + 1], obs[active, k + 1] = t, x[active], y[active]
-        why, hit = worlds.diverged(), worlds.collided()
-        finite = np.isfinite(x).all(axis=1)
-        in_goal = np.zeros(B, dtype=bool)
-        in_goal[finite] = scenario.in_goal(x[finite])
-        for i in np.flatnonzero(active):
-            if why[i] is not None or not finite[i]:
-                stop(i, k + 1, "diverged", why[i] or "the state became non-finite")
-            elif hit[i]:
-                stop(i, k + 1, "collision", "the robot touched an obstacle or a wall")
-            elif in_goal[i]:
-                stop(i, k + 1, "goal", "reached the goal region")
-        active &= np.array([e is None for e in end])
-        # Finished worlds get finite stand-ins; their filter rows are no longer read.
-        est = filt.update(u, np.where(active[:, None], y, obs[:, k]), x)
-        for i in np.flatnonzero(active):
-            if not np.isfinite(est[i]).all():
-                stop(i, k + 1, "diverged", "the filter's estimate became non-finite")
-            else:
-                estimates[i, k + 1] = eta[i] = est[i]
-        good = np.flatnonzero(active & np.isfinite(est).all(axis=1))
-        diag.filter_step(system, filt, x, est, good)
-    for i in range(B):
-        if end[i] is None:
-            end[i] = (steps, "timeout", f"the goal was not reached within {horizon:g} s")
-    rollouts = []
-    for i, (k, status, reason) in enumerate(end):
-        record = (dict(info[i]) if info is not None else {}) | diag.info(i)
-        rollouts.append(
-            Rollout(
-                times[i, : k + 1],
-                states[i, : k + 1],
-                estimates[i, : k + 1],
-                obs[i, : k + 1],
-                actions[i, :k],
-                status,
-                reason,
-                [{"time": float(times[i, k]), "kind": status, "reason": reason}],
-                record,
-            )
-        )
-    return rollouts
+    return _closed_loop(
+        worlds,
+        plan,
+        filt,
+        horizon=horizon,
+        prior_cov=prior_cov,
+        info=info,
+        wall_limit=wall_limit,
+        choose=choose,
+    )

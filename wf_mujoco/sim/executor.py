@@ -2,15 +2,42 @@
 
 Every control period: read y, update the filter η = κ(η, u_prev, y), ask the plan for
 u = π(η), apply u for the period. A rollout ends on reaching the goal region, on a
-collision, at the horizon, or on divergence (non-finite values, a failing simulator,
-filter or plan); each end is an event with its reason, never an exception out of
-:func:`execute`.
+collision, at the horizon, at a wall-time limit, or on divergence (non-finite values, a
+failing simulator, filter or plan); each end is an event with its reason, never an
+exception out of :func:`execute` or :func:`~wf_mujoco.sim.batch.execute_batch`.
+
+There is one loop, :func:`_closed_loop`, over B worlds in lockstep (the batched interface
+of :class:`~wf_mujoco.sim.batch.BatchedWorlds`, see :class:`Worlds`): the plan and the
+filter are called once per period on all B rows. :func:`execute` runs one world as a
+batch of one (:class:`_OneWorld`), :func:`~wf_mujoco.sim.batch.execute_batch` runs B
+MuJoCo worlds; both therefore end rollouts by the same rules.
+
+Exceptions (any ``Exception``; ``KeyboardInterrupt`` and other ``BaseException`` pass
+through) end worlds, not the executor:
+
+- the plan (``reset``, ``attach``, ``action``, a ``choose`` rule's pick) or the filter
+  (``reset``, ``update``) raising in a batched call ends *every world that was active in
+  that call* as ``diverged``, with a reason naming the part and the exception ("the
+  plan raised ValueError: ..."). Plans and filters keep per-row state that a call may
+  have advanced part way (a tracker's progress, a filter's means) and offer no way to
+  call them on fewer rows, so neither a retry nor blaming one row can be done safely;
+  for a batch of one this is exactly the failing world. Worlds that ended earlier keep
+  their records. Non-finite values in some rows only (NaN actions, NaN estimates) still
+  end only those rows;
+- the simulator (``apply``, reading the state, observations, divergence or contacts)
+  raising ends the worlds stepped in that period ("the simulator raised ...");
+- a failure while starting (reset, first observation, first filter update) ends every
+  world at time 0 ("initialisation failed: the filter raised ...");
+- a covariance whose NEES cannot be computed (singular) makes that world's ``nees``
+  NaN; the diagnostic never changes a rollout.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -36,6 +63,24 @@ class World(Protocol):
     def diverged(self) -> str | None: ...
 
 
+class Worlds(Protocol):
+    """What the one loop needs: B worlds stepped together (a BatchedWorlds, or one world
+    as a batch of one)."""
+
+    scenario: Any
+    nsim: int
+    control_period: float
+    observation_names: tuple[str, ...]
+    time: float
+
+    def reset(self) -> None: ...
+    def observe(self) -> np.ndarray: ...
+    def apply(self, u: np.ndarray, active: np.ndarray) -> None: ...
+    def state(self) -> np.ndarray: ...
+    def collided(self) -> np.ndarray: ...
+    def diverged(self) -> list[str | None]: ...
+
+
 @dataclass
 class Rollout:
     """One closed-loop execution.
@@ -47,7 +92,7 @@ class Rollout:
         observations: ``(T + 1, p)`` observations y (NaN for a dropped reading).
         actions: ``(T, m)`` actions applied.
         status: one of ``goal``, ``collision``, ``timeout`` (the horizon), ``diverged``,
-            ``time-limit`` (stopped at a wall-time limit by the batched executor).
+            ``time-limit`` (stopped at the executor's wall-time limit).
         reason: a sentence saying why the rollout ended.
         events: ``[{"time": t, "kind": ..., "reason": ...}]``.
         info: scenario, plan, filter, seed, mismatch values and other metadata, and the
@@ -167,7 +212,13 @@ class _Diagnostics:
     def filter_step(self, system, filt, x_true, estimate, rows) -> None:
         if getattr(filt, "covariance", None) is None:
             return
-        value = nees(system, x_true[rows], estimate[rows], np.asarray(filt.covariance)[rows])
+        x, est, cov = x_true[rows], estimate[rows], np.asarray(filt.covariance)[rows]
+        try:
+            value = nees(system, x, est, cov)
+        except np.linalg.LinAlgError:
+            # A singular covariance in some row: NaN there (NEES is per row, so the
+            # others are recomputed alone), the rollouts go on.
+            value = np.array([_nees_or_nan(system, x[j], est[j], cov[j]) for j in range(len(x))])
         self.nees_sum[rows] += value
         self.nees_count[rows] += 1
 
@@ -176,12 +227,67 @@ class _Diagnostics:
         return {"constraint_violations": int(self.clipped[i]), "nees": float(mean)}
 
 
+def _nees_or_nan(system, x_true, estimate, cov) -> float:
+    try:
+        return float(nees(system, x_true[None], estimate[None], cov[None])[0])
+    except np.linalg.LinAlgError:
+        return math.nan
+
+
 def _jsonable(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
         return value.tolist()
     return str(value)
+
+
+def _raised(part: str, exc: Exception) -> str:
+    """``"the plan raised ValueError: ..."``: a reason naming what failed and how."""
+    return f"{part} raised {type(exc).__name__}: {exc}"
+
+
+class _OneWorld:
+    """One world (a TrueWorld, a ModelWorld, ...) as a batch of one, for the one loop.
+
+    ``apply(u (1, m), active (1,))`` steps the world when ``active[0]``; ``state()``,
+    ``observe()`` add the batch axis, ``collided()`` is a ``(1,)`` array, ``diverged()``
+    a one-item list. Every other attribute (``seeds``, ``nominal_noise``, ``world``,
+    ``sample``, ...) is the world's own.
+    """
+
+    nsim = 1
+
+    def __init__(self, world: World):
+        self._world = world
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "_world":  # not set yet (copy, pickle): no recursion
+            raise AttributeError(name)
+        return getattr(self._world, name)
+
+    @property
+    def time(self) -> float:
+        return self._world.time
+
+    def reset(self) -> None:
+        self._world.reset()
+
+    def observe(self) -> np.ndarray:
+        return np.asarray(self._world.observe())[None]
+
+    def state(self) -> np.ndarray:
+        return np.asarray(self._world.state())[None]
+
+    def apply(self, u: np.ndarray, active: np.ndarray) -> None:
+        if active[0]:
+            self._world.apply(u[0])
+
+    def collided(self) -> np.ndarray:
+        return np.array([bool(self._world.collided())])
+
+    def diverged(self) -> list[str | None]:
+        return [self._world.diverged()]
 
 
 def execute(
@@ -193,8 +299,13 @@ def execute(
     prior_cov: np.ndarray | None = None,
     info: dict[str, Any] | None = None,
     choose=None,
+    wall_limit: float | None = None,
 ) -> Rollout:
     """Run ``plan`` with ``filt`` in ``world`` from its start until an ending event.
+
+    The one loop of :func:`~wf_mujoco.sim.batch.execute_batch` on ``world`` as a batch of
+    one, so the rules (and the numbers, for a TrueWorld and a BatchedWorlds of the same
+    seed) are the same.
 
     Args:
         world: a reset-able world (see :class:`World`).
@@ -205,79 +316,168 @@ def execute(
         info: metadata recorded with the rollout.
         choose: a :class:`~wf_mujoco.feedback.base.ProgressChoice`: pick among the plan's
             progress actions (Section III-C) instead of taking its single action.
+        wall_limit: [s of wall time]: stop with status ``time-limit`` once exceeded.
 
     Returns:
-        The Rollout; failures inside the world, filter or plan end it as ``diverged``.
+        The Rollout; an exception of the world, filter or plan ends it as ``diverged``
+        with a reason naming what raised (see the module's docstring).
     """
-    scenario = world.scenario
+    return _closed_loop(
+        _OneWorld(world),
+        plan,
+        filt,
+        horizon=horizon,
+        prior_cov=prior_cov,
+        info=None if info is None else [info],
+        wall_limit=wall_limit,
+        choose=choose,
+    )[0]
+
+
+def _closed_loop(
+    worlds: Worlds,
+    plan,
+    filt,
+    *,
+    horizon: float | None,
+    prior_cov: np.ndarray | None,
+    info: Sequence[dict[str, Any]] | None,
+    wall_limit: float | None,
+    choose,
+) -> list[Rollout]:
+    """The one closed loop of both executors: one Rollout per world of ``worlds``.
+
+    The plan and the filter see all B rows each period (finished worlds keep their last
+    values and are no longer stepped). Exceptions end worlds as the module's docstring
+    says.
+    """
+    deadline = None if wall_limit is None else time.perf_counter() + wall_limit
+    scenario = worlds.scenario
     system = scenario.system
     horizon = horizon if horizon is not None else scenario.true_world.horizon
-    steps = max(1, math.ceil(horizon / world.control_period - 1e-9))
-    n, m = system.state_dim, system.action_dim
-    p = len(world.observation_names)
-    times, states = np.full(steps + 1, np.nan), np.full((steps + 1, n), np.nan)
-    estimates, obs = np.full((steps + 1, n), np.nan), np.full((steps + 1, p), np.nan)
-    actions = np.full((steps, m), np.nan)
-    events: list[dict[str, Any]] = []
-    diag = _Diagnostics(1)
-    every = np.array([0])
+    steps = max(1, math.ceil(horizon / worlds.control_period - 1e-9))
+    B, n, m = worlds.nsim, system.state_dim, system.action_dim
+    p = len(worlds.observation_names)
+    times = np.full((B, steps + 1), np.nan)
+    states, estimates = np.full((B, steps + 1, n), np.nan), np.full((B, steps + 1, n), np.nan)
+    obs, actions = np.full((B, steps + 1, p), np.nan), np.full((B, steps, m), np.nan)
+    end: list[tuple[int, str, str] | None] = [None] * B
+    diag = _Diagnostics(B)
 
-    def finish(k: int, status: str, reason: str) -> Rollout:
-        events.append({"time": float(times[k]), "kind": status, "reason": reason})
-        return Rollout(
-            times[: k + 1],
-            states[: k + 1],
-            estimates[: k + 1],
-            obs[: k + 1],
-            actions[:k],
-            status,
-            reason,
-            events,
-            dict(info or {}) | diag.info(0),
-        )
+    def stop(rows, k: int, status: str, reason: str) -> None:
+        for i in np.flatnonzero(rows) if np.ndim(rows) else [rows]:
+            end[i] = (k, status, reason)
 
-    k = 0
+    def running() -> np.ndarray:
+        return np.array([e is None for e in end])
+
+    part = "the simulator"
     try:
-        world.reset()
-        plan.reset(1)
-        times[0], states[0], obs[0] = world.time, world.state(), world.observe()
-        filt.reset(scenario.start[None], prior_cov)
+        worlds.reset()
+        part = "the plan"
+        plan.reset(B)
+        part = "the simulator"
+        times[:, 0], states[:, 0], obs[:, 0] = worlds.time, worlds.state(), worlds.observe()
+        part = "the filter"
+        filt.reset(np.tile(scenario.start, (B, 1)), prior_cov)
+        part = "the plan"
         plan.attach(filt)
-        estimates[0] = filt.update(None, obs[0][None], states[0][None])[0]
-        diag.filter_step(system, filt, states[:1], estimates[:1], every)
-    except Exception as exc:  # a world that cannot even start is a diverged rollout
-        return finish(0, "diverged", f"initialisation failed: {type(exc).__name__}: {exc}")
-    if world.collided() or not scenario.is_free(states[0]):
-        return finish(0, "collision", "the start state is in collision")
+        part = "the filter"
+        estimates[:, 0] = filt.update(None, obs[:, 0], states[:, 0])
+        diag.filter_step(system, filt, states[:, 0], estimates[:, 0], np.arange(B))
+        part = "the simulator"
+        hit = worlds.collided()
+    except Exception as exc:  # worlds that cannot even start are diverged rollouts
+        stop(np.ones(B, dtype=bool), 0, "diverged", f"initialisation failed: {_raised(part, exc)}")
+    else:
+        for i in range(B):
+            if hit[i] or not scenario.is_free(states[i, 0]):
+                stop(i, 0, "collision", "the start state is in collision")
+    eta = estimates[:, 0].copy()  # each world's latest information state
 
     for k in range(steps):
+        active = running()
+        if not active.any():
+            break
+        if deadline is not None and time.perf_counter() > deadline:
+            stop(active, k, "time-limit", f"stopped at the wall-time limit of {wall_limit:g} s")
+            break
+        t = float(worlds.time)
         try:
-            eta, t = estimates[k][None], float(times[k])
             if choose is None:
-                u = np.asarray(plan.action(eta, t), dtype=float)[0]
+                u = np.asarray(plan.action(eta, t), dtype=float)
             else:
-                u = choose.pick(plan, eta, t, actions[k - 1][None] if k else None)[0]
-            if not np.isfinite(u).all():
-                return finish(k, "diverged", f"the plan returned a non-finite action {u}")
-            diag.clipped += violations(u[None], system)
-            u = np.clip(u, system.action_lower, system.action_upper)
-            world.apply(u)
-            actions[k] = u
-            times[k + 1], states[k + 1], obs[k + 1] = world.time, world.state(), world.observe()
+                u = np.asarray(choose.pick(plan, eta, t, actions[:, k - 1] if k else None))
         except Exception as exc:
-            return finish(k, "diverged", f"the world failed: {type(exc).__name__}: {exc}")
-        why = world.diverged()
-        if why is not None or not np.isfinite(states[k + 1]).all():
-            return finish(k + 1, "diverged", why or "the state became non-finite")
-        if world.collided():
-            return finish(k + 1, "collision", "the robot touched an obstacle or a wall")
-        if scenario.in_goal(states[k + 1]):
-            return finish(k + 1, "goal", "reached the goal region")
+            stop(active, k, "diverged", _raised("the plan", exc))
+            continue
+        if u.shape != (B, m):
+            stop(active, k, "diverged", f"the plan returned actions of shape {u.shape}, not {B, m}")
+            continue
+        bad = active & ~np.isfinite(u).all(axis=1)
+        for i in np.flatnonzero(bad):
+            stop(i, k, "diverged", f"the plan returned a non-finite action {u[i]}")
+        active &= ~bad
+        if not active.any():
+            continue
+        diag.clipped += active & violations(np.nan_to_num(u), system)
+        u = np.clip(np.nan_to_num(u), system.action_lower, system.action_upper)
         try:
-            estimates[k + 1] = filt.update(u[None], obs[k + 1][None], states[k + 1][None])[0]
+            worlds.apply(u, active)
+            tk, x, y = worlds.time, worlds.state(), worlds.observe()
+            why, hit = worlds.diverged(), worlds.collided()
         except Exception as exc:
-            return finish(k + 1, "diverged", f"the filter failed: {type(exc).__name__}: {exc}")
-        if not np.isfinite(estimates[k + 1]).all():
-            return finish(k + 1, "diverged", "the filter's estimate became non-finite")
-        diag.filter_step(system, filt, states[k + 1 : k + 2], estimates[k + 1 : k + 2], every)
-    return finish(steps, "timeout", f"the goal was not reached within {horizon:g} s")
+            stop(active, k, "diverged", _raised("the simulator", exc))
+            continue
+        actions[active, k] = u[active]
+        times[active, k + 1], states[active, k + 1], obs[active, k + 1] = tk, x[active], y[active]
+        finite = np.isfinite(x).all(axis=1)
+        in_goal = np.zeros(B, dtype=bool)
+        in_goal[finite] = scenario.in_goal(x[finite])
+        for i in np.flatnonzero(active):
+            if why[i] is not None or not finite[i]:
+                stop(i, k + 1, "diverged", why[i] or "the state became non-finite")
+            elif hit[i]:
+                stop(i, k + 1, "collision", "the robot touched an obstacle or a wall")
+            elif in_goal[i]:
+                stop(i, k + 1, "goal", "reached the goal region")
+        active &= running()
+        if not active.any():
+            continue
+        try:
+            # Finished worlds get stand-ins (their last reading); their rows are not read.
+            est = filt.update(u, np.where(active[:, None], y, obs[:, k]), x)
+        except Exception as exc:
+            stop(active, k + 1, "diverged", _raised("the filter", exc))
+            continue
+        est = np.asarray(est, dtype=float)
+        if est.shape != (B, n):
+            stop(active, k + 1, "diverged", f"the filter returned estimates of shape {est.shape}")
+            continue
+        for i in np.flatnonzero(active):
+            if not np.isfinite(est[i]).all():
+                stop(i, k + 1, "diverged", "the filter's estimate became non-finite")
+            else:
+                estimates[i, k + 1] = eta[i] = est[i]
+        good = np.flatnonzero(active & np.isfinite(est).all(axis=1))
+        diag.filter_step(system, filt, x, est, good)
+    for i in range(B):
+        if end[i] is None:
+            end[i] = (steps, "timeout", f"the goal was not reached within {horizon:g} s")
+    rollouts = []
+    for i, (k, status, reason) in enumerate(end):
+        record = (dict(info[i]) if info is not None else {}) | diag.info(i)
+        rollouts.append(
+            Rollout(
+                times[i, : k + 1],
+                states[i, : k + 1],
+                estimates[i, : k + 1],
+                obs[i, : k + 1],
+                actions[i, :k],
+                status,
+                reason,
+                [{"time": float(times[i, k]), "kind": status, "reason": reason}],
+                record,
+            )
+        )
+    return rollouts

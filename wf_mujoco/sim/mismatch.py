@@ -21,6 +21,7 @@ gravity, ``gravity_scale=0.5`` makes it 1.5 g. Every function that draws takes a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 import zlib
@@ -33,11 +34,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from wf_mujoco.errors import ConfigError, UnknownNameError
+from wf_mujoco.registry import Registry
 from wf_mujoco.sim.sensors import SensorNoise
 
 __all__ = [
     "DISTRIBUTIONS",
     "KINDS",
+    "MISMATCH",
     "MISMATCH_KINDS",
     "Distribution",
     "MismatchKind",
@@ -286,6 +289,9 @@ class MismatchKind:
         integer: values are whole numbers (rounded after drawing).
         one_sided: the nominal sits at ``low``: random draws use |ξ|, so that a spread ε
             gives values in [nominal, nominal + ε] rather than half of them at nominal.
+        requires: capability tags the robot's system needs for the kind to act on it
+            (``("thrusters",)`` for the thrust kinds); ``rebuild`` kinds also need their
+            key among the robot builder's geometry keys.
         edit: for ``model`` kinds, ``edit(fields, value, targets)``: ``fields[name]`` is a
             writable working copy of model field ``name`` (``"opt.<name>"`` for options)
             holding its nominal value, to be changed in place.
@@ -301,6 +307,7 @@ class MismatchKind:
     integer: bool = False
     one_sided: bool = False
     edit: _Edit | None = None
+    requires: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -319,24 +326,50 @@ class MismatchKind:
         return float(min(max(value, self.low), self.high))
 
 
-_REGISTRY: dict[str, MismatchKind] = {}
-MISMATCH_KINDS: Mapping[str, MismatchKind] = MappingProxyType(_REGISTRY)
+MISMATCH = Registry("mismatch", group="wf_mujoco.mismatch")
+"""Every mismatch kind by name; a plugin (``module:attr`` or an entry point in the group
+``wf_mujoco.mismatch``) names a :class:`MismatchKind` (a ``model`` kind with its ``edit``
+works on every robot)."""
+
+
+class _Kinds(Mapping):
+    """The registry as a read-only mapping name → MismatchKind (plugins resolved on use)."""
+
+    def __getitem__(self, name: str) -> MismatchKind:
+        try:
+            kind = MISMATCH.get(name).factory
+        except ConfigError:
+            raise KeyError(name) from None
+        if not isinstance(kind, MismatchKind):
+            raise ConfigError(f"mismatch {name!r} is {kind!r}, not a MismatchKind")
+        return kind
+
+    def __contains__(self, name: object) -> bool:
+        return isinstance(name, str) and name in MISMATCH
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(MISMATCH.names())
+
+    def __len__(self) -> int:
+        return len(MISMATCH.names())
+
+
+MISMATCH_KINDS: Mapping[str, MismatchKind] = _Kinds()
 
 
 def register_mismatch(kind: MismatchKind) -> MismatchKind:
     """Add ``kind`` to :data:`MISMATCH_KINDS`; names are unique."""
-    if kind.name in _REGISTRY:
-        raise ConfigError(f"mismatch {kind.name!r} is already registered; pick another name")
-    _REGISTRY[kind.name] = kind
+    if not isinstance(kind, MismatchKind):
+        raise ConfigError(f"register_mismatch takes a MismatchKind, not {kind!r}")
+    MISMATCH.register(kind.name, kind, tags=(), requires=kind.requires)
     return kind
 
 
 def mismatch_kind(name: str) -> MismatchKind:
     """The registered kind ``name``; UnknownNameError lists the known ones."""
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise UnknownNameError("mismatch", name, _REGISTRY) from None
+    if name not in MISMATCH:
+        MISMATCH.get(name)  # raises UnknownNameError (or why a plugin does not load)
+    return MISMATCH_KINDS[name]
 
 
 _INF = math.inf
@@ -361,10 +394,14 @@ for _kind in (
     _scale("wheelbase_scale", "rebuild", "front-to-rear axle distance of cars and tractors"),
     _scale("track_scale", "rebuild", "left-to-right wheel distance (diff drive axle length)"),
     _scale("hitch_length_scale", "rebuild", "trailer hitch lengths"),
-    _scale("thrust_scale", "model", "force of the thrusters", _edit_thrust),
+    dataclasses.replace(
+        _scale("thrust_scale", "model", "force of the thrusters", _edit_thrust),
+        requires=("thrusters",),
+    ),
     MismatchKind(
         "thrust_misalignment", "model", 0.0, -math.pi / 2, math.pi / 2, "rad",
         "rotation of every thruster's axis about the plane normal", edit=_edit_misalignment,
+        requires=("thrusters",),
     ),
     _scale("gravity_scale", "model", "gravity (opt.gravity)", _edit_gravity),
     MismatchKind(
@@ -453,8 +490,8 @@ def _parse_value(name: str, text: object, source: str | None) -> Perturbation:
     A bare number is the perturbed value (``mass_scale=1.2``: masses ×1.2), that is a
     fixed distribution with ε = value − nominal; ``fixed:0.2`` gives ε directly.
     """
-    example = f"{name}=uniform:0.1 or {name}={_REGISTRY[name].nominal + 0.1:g}"
-    nominal = _REGISTRY[name].nominal
+    example = f"{name}=uniform:0.1 or {name}={MISMATCH_KINDS[name].nominal + 0.1:g}"
+    nominal = MISMATCH_KINDS[name].nominal
     try:
         if isinstance(text, numbers.Real) and not isinstance(text, bool):
             return Perturbation(Distribution("fixed"), float(text) - nominal)
@@ -531,9 +568,9 @@ class MismatchSpec(Mapping[str, Perturbation]):
     def from_mapping(cls, cfg: Mapping[str, object], *, source: str | None = None) -> MismatchSpec:
         """A spec from a table ``{name: "dist:eps" | number}`` (a scenario's ``[mismatch]``)."""
         for name in cfg:
-            if name not in _REGISTRY:
+            if name not in MISMATCH_KINDS:
                 raise UnknownNameError(
-                    "mismatch", name, _REGISTRY, source=source, key=f"mismatch.{name}"
+                    "mismatch", name, MISMATCH_KINDS, source=source, key=f"mismatch.{name}"
                 )
         return cls({name: _parse_value(name, v, source) for name, v in cfg.items()})
 
@@ -564,7 +601,7 @@ class MismatchSpec(Mapping[str, Perturbation]):
         values = {}
         for name, p in self.perturbations.items():
             stream = np.random.default_rng([root, zlib.crc32(name.encode())])
-            values[name] = p.distribution.draw(_REGISTRY[name], p.eps, stream)
+            values[name] = p.distribution.draw(MISMATCH_KINDS[name], p.eps, stream)
         return MismatchSample(values)
 
 
@@ -616,7 +653,7 @@ class MismatchSample:
         """The sampled values whose kind is ``kind`` (one of :data:`KINDS`)."""
         if kind not in KINDS:
             raise UnknownNameError("mismatch kind", kind, KINDS)
-        return {n: v for n, v in self.values.items() if _REGISTRY[n].kind == kind}
+        return {n: v for n, v in self.values.items() if MISMATCH_KINDS[n].kind == kind}
 
 
 # ----------------------------------------------------------------------------- applying
@@ -629,7 +666,7 @@ def _edits(model: mujoco.MjModel, sample: MismatchSample, targets: MismatchTarge
     model and a batch get bit-identical numbers.
     """
     fields = _Fields(model)
-    for name, kind in _REGISTRY.items():
+    for name, kind in MISMATCH_KINDS.items():
         if kind.kind == "model" and name in sample.values:
             kind.edit(fields, sample.values[name], targets)  # type: ignore[misc]
     return fields.edited

@@ -43,8 +43,6 @@ OBSTACLE_BITS = 1
 
 ROBOT_BODY = "base"
 CAMERAS = ("track", "top")
-# The plane each system moves in when it is not the world x–y plane.
-_PLANES = {"lander": "xz"}
 # Offscreen framebuffer of a scene, enough for 1080p video.
 _OFFSCREEN = (1920, 1080)
 _MAX_PATH_SEGMENTS = 400
@@ -143,14 +141,15 @@ def build_scene(
             visual capsules; None draws none.
         height: extrusion of obstacles and walls out of the plane, m (x–z plane: their
             depth along y, enlarged to cover the lander if needed).
-        plane: ``"xy"`` or ``"xz"``; None infers it from the system (lander: ``"xz"``).
+        plane: ``"xy"`` or ``"xz"``; None takes the system's ``plane`` attribute (``"xy"``
+            by default; the lander: ``"xz"``).
         aspect: width / height of the images the ``top`` camera is framed for.
 
     Raises:
         ConfigError: a bad argument, a robot without a ``base`` body, or MJCF that
             MuJoCo does not compile (the message quotes MuJoCo's).
     """
-    plane = _PLANES.get(scenario.system.name, "xy") if plane is None else plane
+    plane = getattr(scenario.system, "plane", "xy") if plane is None else plane
     if plane not in _AXES:
         raise ConfigError(f"plane must be 'xy' or 'xz'; got {plane!r}")
     height = real_param("height", height, low=0.0, unit="m, the obstacles' extrusion")

@@ -25,6 +25,25 @@ from wf_mujoco.errors import ConfigError, InvalidStateError
 
 Size = int | Sequence[int]
 
+TAGS: dict[str, str] = {
+    "kinematic": "velocities are the actions (first-order)",
+    "kinodynamic": "accelerations are the actions (second-order)",
+    "wheeled": "drives on wheels with a speed and a turn command (path trackers, odometry)",
+    "steered": "Ackermann steering: wheelbase, phi_max, speed_min, speed_max",
+    "car": "a single steered body (simple, Dubins, Reeds–Shepp car)",
+    "trailers": "pulls passive trailers on hitches",
+    "differential": "two driven wheels: wheel_radius, axle_length, wheel_speed_max",
+    "point-mass": "a mass pushed by forces, x = (q, v)",
+    "point": "older name of point-mass",
+    "linear": "f is linear in x and u (the Kalman filter applies)",
+    "thrusters": "pushed by on/off thrusters against gravity",
+    "heading": "the state has a heading angle (heading_index)",
+    "planar": "the configuration is a position in a plane, plus angles",
+    "reverses": "can drive backward (speed_min < 0)",
+}
+"""Capability tags a system may carry, and what each promises. Tags a system's parameters
+decide (``heading``, ``planar``, ``reverses``) are added per instance."""
+
 
 @dataclass(frozen=True)
 class Ops:
@@ -107,11 +126,17 @@ class System(abc.ABC):
 
     Attributes:
         name: registry name (``"dubins"``, ...), set by ``@register``.
+        tags: capability tags (:data:`TAGS`): the class's, declared with ``@register``,
+            plus those its parameters decide (``heading``, ``planar``, ``reverses``).
         max_rk4_step: the largest RK4 substep (s) that :meth:`step` uses by default.
         has_exact_step: True when :meth:`step` uses a closed form instead of RK4.
+        plane: the world plane the configuration's (x, y) lies in, ``"xy"`` (ground
+            robots) or ``"xz"`` (the lander: horizontal, vertical).
     """
 
     name: ClassVar[str] = ""
+    tags: frozenset[str] = frozenset()
+    plane: ClassVar[str] = "xy"
     max_rk4_step: ClassVar[float] = 0.01
     has_exact_step: ClassVar[bool] = False
 
@@ -144,6 +169,19 @@ class System(abc.ABC):
         self._params = dict(params)
         self._angle_idx = np.array(self.angle_indices, dtype=int)
         self._discrete_cache: dict[tuple, ca.Function] = {}
+        self.tags = frozenset(type(self).tags) | self._derived_tags()
+
+    def _derived_tags(self) -> frozenset[str]:
+        """The tags this instance's parameters decide (see :data:`TAGS`)."""
+        found = set()
+        if self.heading_index is not None:
+            found.add("heading")
+        positions = [i for i in self.config_indices if i not in self.angle_indices]
+        if len(positions) == 2:
+            found.add("planar")
+        if "steered" in type(self).tags and self.action_lower[0] < 0:
+            found.add("reverses")
+        return frozenset(found)
 
     # ----------------------------------------------------------------- definition
 

@@ -11,7 +11,7 @@ from wf_mujoco.systems.base import Ops, System, real_param
 from wf_mujoco.systems.registry import register
 
 
-@register("diff-drive", tags=("kinematic", "wheeled"))
+@register("diff-drive", tags=("kinematic", "wheeled", "differential"))
 class DifferentialDrive(System):
     """Differential drive: x = (x, y, θ) (m, m, rad), u = (ω_l, ω_r) wheel speeds (rad/s).
 

@@ -12,7 +12,7 @@ from wf_mujoco.systems.base import Ops, System, int_param, real_param
 from wf_mujoco.systems.registry import register
 
 
-@register("double-integrator", tags=("kinodynamic", "point"))
+@register("double-integrator", tags=("kinodynamic", "point", "point-mass", "linear"))
 class DoubleIntegrator(System):
     """Double integrator: x = (q_1..q_d, v_1..v_d) (m, m/s), u = (u_1..u_d) (m/s²).
 

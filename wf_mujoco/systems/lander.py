@@ -12,7 +12,7 @@ from wf_mujoco.systems.base import Ops, System, real_param
 from wf_mujoco.systems.registry import register
 
 
-@register("lander", tags=("kinodynamic", "point"))
+@register("lander", tags=("kinodynamic", "point", "point-mass", "linear", "thrusters"))
 class Lander(System):
     """Lander, eq. (4): x = (q1, q2, v1, v2) (m, m, m/s, m/s), u = (u_l, u_r, u_u) ∈ {0, 1}³.
 
@@ -29,6 +29,7 @@ class Lander(System):
     """
 
     has_exact_step = True
+    plane = "xz"  # q1 horizontal (world x), q2 vertical (world z)
 
     def __init__(
         self,

@@ -34,7 +34,7 @@ def car_action_set(speed_min: float, speed_max: float, phi_max: float) -> np.nda
     return np.array([(s, phi) for s in speeds for phi in (-phi_max, 0.0, phi_max)])
 
 
-@register("simple-car", tags=("kinematic", "car"))
+@register("simple-car", tags=("kinematic", "wheeled", "steered", "car"))
 class SimpleCar(System):
     """The simple car, eq. (2): x = (x, y, θ) (m, m, rad), u = (u_s, u_φ) (m/s, rad).
 
@@ -98,7 +98,7 @@ class SimpleCar(System):
         return np.stack(unicycle_step(x[..., 0], x[..., 1], x[..., 2], speed, omega, dt), -1)
 
 
-@register("reeds-shepp", tags=("kinematic", "car"))
+@register("reeds-shepp", tags=("kinematic", "wheeled", "steered", "car"))
 class ReedsSheppCar(SimpleCar):
     """Reeds–Shepp car: the simple car with u_s ∈ {−1, 0, 1} m/s (Section II-A).
 
@@ -111,7 +111,7 @@ class ReedsSheppCar(SimpleCar):
         self._init_car(p, car_action_set(-1.0, 1.0, p["phi_max"]), params)
 
 
-@register("dubins", tags=("kinematic", "car"))
+@register("dubins", tags=("kinematic", "wheeled", "steered", "car"))
 class DubinsCar(SimpleCar):
     """Dubins car: the simple car with u_s ∈ {0, 1} m/s, forward only (Section II-A).
 

@@ -14,7 +14,7 @@ from wf_mujoco.systems.registry import register
 from wf_mujoco.systems.simple_car import car_action_set, car_params
 
 
-@register("car-trailers", tags=("kinematic", "car"))
+@register("car-trailers", tags=("kinematic", "wheeled", "steered", "trailers"))
 class CarTrailers(System):
     """Car with k trailers: x = (x, y, θ0, θ1, ..., θk) (m, m, rad...), u = (u_s, u_φ).
 

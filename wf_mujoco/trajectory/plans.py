@@ -19,15 +19,19 @@ from wf_mujoco.feedback.base import Plan
 
 
 def speed_limits(system) -> tuple[float, float]:
-    """Cruise speed [m/s] and acceleration [m/s²] bounds for time scaling ``system``."""
-    name = system.name
-    if name == "double-integrator":
+    """Cruise speed [m/s] and acceleration [m/s²] bounds for time scaling ``system``, by
+    its tags: "thrusters" (the lander) 1.0 m/s and 0.2 m/s²; another "point-mass" (the
+    double integrator) 0.8 speed_max (2 m/s when unbounded) and 0.5 accel_max;
+    "differential" 0.6 of the wheels' top speed and 0.5 m/s²; else (the cars) 0.8
+    speed_max and 0.5 m/s²."""
+    tags = system.tags
+    if "thrusters" in tags:
+        return 1.0, 0.2
+    if "point-mass" in tags:
         a = float(system.accel_max)
         v = float(system.speed_max) if np.isfinite(system.speed_max) else 2.0
         return 0.8 * v, 0.5 * a
-    if name == "lander":
-        return 1.0, 0.2
-    if name == "diff-drive":
+    if "differential" in tags:
         return 0.6 * system.wheel_speed_max * system.wheel_radius, 0.5
     return 0.8 * float(system.speed_max), 0.5
 

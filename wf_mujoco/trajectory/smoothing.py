@@ -134,8 +134,9 @@ def body_discs(scenario) -> BodyDiscs:
 
 
 def curvature_bound(system) -> float | None:
-    """κ_max = tan φ_max / L [1/m] of the cars and the car with trailers; None otherwise."""
-    if hasattr(system, "wheelbase") and hasattr(system, "phi_max"):
+    """κ_max = tan φ_max / L [1/m] of a system tagged "steered" (the cars and the car with
+    trailers); None otherwise."""
+    if "steered" in system.tags:
         return math.tan(system.phi_max) / system.wheelbase
     return None
 
@@ -649,8 +650,9 @@ def smooth_path(
 def path_states(scenario, path: ArrayLike, headings: ArrayLike | None = None) -> np.ndarray | None:
     """States ``(N, n)`` of the scenario's system placed on the path, for collision checks:
     positions and the heading (other components 0). For a car with trailers the trailer
-    headings follow from driving the tractor forward along the path (each segment an arc
-    of constant steering, from the scenario's start hitch angles)."""
+    headings (a system tagged "trailers") follow from driving the tractor forward along the
+    path (each segment an arc of constant steering, from the scenario's start hitch
+    angles)."""
     system = scenario.system
     p = np.asarray(path, dtype=float)
     n = system.state_dim
@@ -660,7 +662,7 @@ def path_states(scenario, path: ArrayLike, headings: ArrayLike | None = None) ->
     x[:, ix], x[:, iy] = p[:, 0], p[:, 1]
     if h is not None:
         x[:, h] = np.arctan2(*_tangents(p)[:, ::-1].T) if headings is None else headings
-    if h is not None and len(system.config_indices) > 3:
+    if h is not None and "trailers" in system.tags:
         x[0, 3:] = scenario.start[3:]
         for i in range(len(p) - 1):
             ds = float(np.hypot(*(p[i + 1] - p[i])))

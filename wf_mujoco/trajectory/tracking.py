@@ -42,7 +42,9 @@ __all__ = [
 
 #: Tracker names of :func:`trajectory_plan`.
 TRACKERS = ("tvlqr", "stanley", "pure-pursuit")
-_CARS = ("simple-car", "dubins", "reeds-shepp", "car-trailers")
+#: Tag of the systems Stanley steers (built-in: simple-car, dubins, reeds-shepp,
+#: car-trailers); see :data:`wf_mujoco.systems.base.TAGS`.
+STEERED_TAG = "steered"
 
 
 # ----------------------------------------------------------------- flat lift
@@ -89,7 +91,7 @@ def chord_headings(points: ArrayLike) -> np.ndarray:
 
 def _rest_action(system) -> np.ndarray:
     u = np.clip(np.zeros(system.action_dim), system.action_lower, system.action_upper)
-    if system.name == "lander":
+    if "thrusters" in system.tags:
         u[2] = min(1.0, system.mass * system.gravity / system.thrust_up)
     return u
 
@@ -105,8 +107,9 @@ def system_trajectory(
     """States and actions of ``system`` following a path trajectory, every ``dt`` s.
 
     Args:
-        system: simple-car, dubins, reeds-shepp, car-trailers, diff-drive,
-            double-integrator (dim 2) or lander.
+        system: a planar system tagged "steered" (the cars, car-trailers), "differential"
+            (diff-drive) or "point-mass" (double-integrator in 2-D; with "thrusters": the
+            lander); see :data:`wf_mujoco.systems.base.TAGS`.
         trajectory: a path trajectory of :func:`~wf_mujoco.trajectory.time_scale`
             (forward along the path).
         dt: Δt [s] between nodes (use the control period).
@@ -118,12 +121,14 @@ def system_trajectory(
     """
     if not (math.isfinite(dt) and dt > 0):
         raise ConfigError(f"dt={dt!r} is invalid; choose a time step > 0 s")
-    name = system.name
-    known = (*_CARS, "diff-drive", "double-integrator", "lander")
-    if name not in known or (name == "double-integrator" and system.dim != 2):
+    name, tags = system.name, system.tags
+    lifts = ("steered", "differential", "point-mass")
+    if "planar" not in tags or not any(tag in tags for tag in lifts):
         raise ConfigError(
-            f"system_trajectory has no flat lift for {name!r}; use one of {', '.join(known)} "
-            "(the double integrator in 2-D)"
+            f"system_trajectory has no flat lift for {name!r} (tags {sorted(tags)}); it needs "
+            "the tag 'planar' and one of 'steered', 'differential', 'point-mass' (built-in: "
+            "simple-car, dubins, reeds-shepp, car-trailers, diff-drive, lander, the "
+            "double-integrator in 2-D)"
         )
     s_nodes, p_nodes, h_nodes = path_geometry(trajectory)
     steps = max(1, math.ceil(trajectory.duration / dt - 1e-9))
@@ -138,14 +143,14 @@ def system_trajectory(
     n, m = system.state_dim, system.action_dim
     states = np.zeros((steps + 1, n))
     actions = np.zeros((steps, m))
-    if name in _CARS:
+    if "steered" in tags:
         speed = ds / dt
         kappa = np.divide(dth, ds, out=np.zeros_like(ds), where=ds > 1e-12)
         actions[:, 0], actions[:, 1] = speed, np.arctan(system.wheelbase * kappa)
         states[:, 0], states[:, 1], states[:, 2] = px, py, th
-        if name == "car-trailers":
+        if "trailers" in tags:
             states[:, 3:] = _trailer_headings(system, states, actions, dt, x0)
-    elif name == "diff-drive":
+    elif "differential" in tags:
         vel, omega = ds / dt, dth / dt
         r, b = system.wheel_radius, system.axle_length
         actions[:, 0] = (vel - 0.5 * b * omega) / r
@@ -155,7 +160,7 @@ def system_trajectory(
         vel = v[:, None] * np.stack([np.cos(th), np.sin(th)], -1)
         acc = np.diff(vel, axis=0) / dt
         states[:, :2], states[:, 2:] = np.stack([px, py], -1), vel
-        if name == "double-integrator":
+        if "thrusters" not in tags:
             actions[:] = acc
         else:
             mass = system.mass
@@ -164,7 +169,7 @@ def system_trajectory(
             actions[:, 2] = mass * (acc[:, 1] + system.gravity) / system.thrust_up
     actions = np.clip(actions, system.action_lower, system.action_upper)
     final = states[-1].copy()
-    if name in ("double-integrator", "lander"):
+    if "point-mass" in tags:
         final[2:] = 0.0
     states = np.vstack([states, np.tile(final, (hold, 1))])
     actions = np.vstack([actions, np.tile(_rest_action(system), (hold, 1))])
@@ -341,7 +346,8 @@ class Stanley(Plan):
     once the progress reaches it.
 
     Args:
-        system: a car (simple-car, dubins, reeds-shepp, car-trailers: the tractor).
+        system: a system tagged "steered" (built-in: simple-car, dubins, reeds-shepp,
+            car-trailers: the tractor).
         path: ``(K, 2)`` rear-axle positions [m], or a path Trajectory (its headings and
             speeds are used).
         gain: k [1/s]; softening: k_s [m/s].
@@ -365,8 +371,12 @@ class Stanley(Plan):
         goal_tolerance: float = 0.2,
         window: float = 2.0,
     ):
-        if system.name not in _CARS:
-            raise ConfigError(f"Stanley steers cars ({', '.join(_CARS)}); got {system.name!r}")
+        if STEERED_TAG not in system.tags:
+            raise ConfigError(
+                f"Stanley steers cars: systems tagged {STEERED_TAG!r} (built-in: simple-car, "
+                f"dubins, reeds-shepp, car-trailers); {system.name!r} has tags "
+                f"{sorted(system.tags)}"
+            )
         if not (gain > 0 and softening > 0 and speed > 0 and window > 0):
             raise ConfigError("gain, softening, speed and window must be > 0")
         self.system = system

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from wf_mujoco.feedback import Plan, make_plan
-from wf_mujoco.sensing import make_filter
+from wf_mujoco.assembly.filters import make_filter
+from wf_mujoco.assembly.plans import make_plan
+from wf_mujoco.feedback.base import Plan
 from wf_mujoco.sim.executor import Rollout, execute
 from wf_mujoco.sim.mismatch import MismatchSpec, geometry_overrides
 from wf_mujoco.sim.world import TrueWorld, build_world_model

@@ -1,10 +1,14 @@
 """Filters by name, built for a world's sensors: ``make_filter(name, world, **params)``.
 
-Names:
+:data:`FILTERS` is the registry (:class:`wf_mujoco.registry.Registry`) of filter factories
+``factory(world, **params) -> Filter``, each with the capability tags it needs of the
+system (``kalman`` needs ``linear``); parameters are checked against the factory's
+signature before it is built. A plugin filter is a ``"package.module:attribute"``
+reference or an entry point in the group ``wf_mujoco.filters``. Names:
 
 - ``perfect``: the true state (perfect state feedback);
-- ``kalman``: the linear Kalman filter of the double integrator and the lander, from GPS
-  and velocimeter readings;
+- ``kalman``: the linear Kalman filter of ``linear`` systems (the double integrator and
+  the lander), from GPS and velocimeter readings;
 - ``ekf``, ``ukf``: extended and unscented Kalman filters for every system, from the
   components its state predicts (gps, compass, gyro, velocimeter, hitch encoders,
   rangefinders against the scenario's map; differential-drive wheel encoders as
@@ -16,27 +20,31 @@ Names:
 - ``sensor-feedback``: the reactive I-state η = y (Section IV-A), each reading placed as
   the state component it measures, with no model and no memory.
 
+Two pseudo-filters of suites resolve by the system's tags (:func:`resolve_filter`):
+``auto`` (kalman for ``linear`` systems, else perfect) and ``estimate`` (kalman for
+``linear`` systems, else ukf).
+
 Sensor noise defaults to the world's nominal noise (``world.nominal_noise``), with a
 small floor so that a noiseless sensor still has an invertible innovation covariance.
 Process noise is settable (``process_sigma`` per state component, ``process_noise`` Q)
 or derived from a measured model gap (``gap=`` the rows of
-:func:`wf_mujoco.sim.gap.measure_gap`), see :func:`process_noise`.
+:func:`wf_mujoco.sim.gap.measure_gap`), see :func:`wf_mujoco.sensing.noise.process_noise`.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
-from scipy.special import gammaln
 
-from wf_mujoco.errors import ConfigError, UnknownNameError
+from wf_mujoco.errors import ConfigError
+from wf_mujoco.registry import Entry, Registry
 from wf_mujoco.sensing.base import Filter, PerfectState
 from wf_mujoco.sensing.history import HistoryFilter
 from wf_mujoco.sensing.kalman import LinearKalman
 from wf_mujoco.sensing.measurement import MeasurementModel, RangeMap, predictable
+from wf_mujoco.sensing.noise import gap_row, isotropic_sigma, process_noise
 from wf_mujoco.sensing.nonlinear import (
     ExtendedKalman,
     UnscentedKalman,
@@ -45,6 +53,11 @@ from wf_mujoco.sensing.nonlinear import (
 )
 from wf_mujoco.sensing.particle import ParticleFilter
 from wf_mujoco.sensing.sensor_feedback import SensorFeedback
+
+FILTERS = Registry("filter", group="wf_mujoco.filters", skip=1)
+"""Every filter by name: ``factory(world, **params) -> Filter``."""
+
+PSEUDO_FILTERS = ("auto", "estimate")
 
 # Observation components that measure a state component of the double integrator and
 # the lander, x = (q1, q2, v1, v2): ground robots move in x–y, the lander in x–z.
@@ -55,7 +68,9 @@ _LINEAR_MEASUREMENTS = {"gps_x": 0, "gps_y": 1, "gps_z": 1, "vel_x": 2, "vel_y":
 SIGMA_FLOOR = {"range": 0.05, "other": 1e-3}
 
 
+@FILTERS.register("kalman", requires=("linear",), params_from=(LinearKalman,))
 def _kalman(world, *, gap=None, **params: Any) -> Filter:
+    """The linear Kalman filter from GPS and velocimeter readings."""
     names = list(world.observation_names)
     measured = {
         i: _LINEAR_MEASUREMENTS[n] for i, n in enumerate(names) if n in _LINEAR_MEASUREMENTS
@@ -69,97 +84,10 @@ def _kalman(world, *, gap=None, **params: Any) -> Filter:
     sigma = sigma.clip(min=1e-3)
     if gap is not None and "accel_sigma" not in params:
         # A white acceleration error a over one period moves the velocity by a Δt.
-        row = _gap_row(gap)
-        sigma_v = _isotropic_sigma(row.velocity[0], world.scenario.system.state_dim // 2)
+        row = gap_row(gap)
+        sigma_v = isotropic_sigma(row.velocity[0], world.scenario.system.state_dim // 2)
         params["accel_sigma"] = max(sigma_v / world.control_period, 1e-6)
     return LinearKalman(world.scenario.system, world.control_period, measured, sigma, **params)
-
-
-# ------------------------------------------------------------------ process noise
-
-
-def _isotropic_sigma(mean_norm: float, k: int) -> float:
-    """σ of each of k i.i.d. N(0, σ²) components whose norm has mean ``mean_norm``.
-
-    E|e| = σ √2 Γ((k+1)/2) / Γ(k/2): σ √(2/π) for k = 1, σ √(π/2) for k = 2.
-    """
-    scale = math.sqrt(2.0) * math.exp(gammaln((k + 1) / 2) - gammaln(k / 2))
-    return float(mean_norm) / scale
-
-
-def _gap_row(gap):
-    rows = [gap] if hasattr(gap, "horizon") else list(gap)
-    if not rows or not all(hasattr(r, "horizon") for r in rows):
-        raise ConfigError("gap must be GapRow results of wf_mujoco.sim.gap.measure_gap")
-    shortest = min(r.horizon for r in rows)
-    # Of the one-period rows (one per setting), the largest gap: a filter tuned to the
-    # worst setting it will meet.
-    return max((r for r in rows if r.horizon == shortest), key=lambda r: r.position[0])
-
-
-def process_noise(system, source, *, dt: float | None = None) -> np.ndarray:
-    """Process noise Q ``(n, n)`` per control period for ``system``.
-
-    Args:
-        system: the simplified model.
-        source: one of
-            - GapRow results of :func:`wf_mujoco.sim.gap.measure_gap` (one row or a
-              list): the one-period prediction errors give σ per axis from their means
-              (a 2-D position error of mean m has σ = m / √(π/2) per axis, a heading
-              error σ = m √(π/2); velocities likewise); rows of a longer horizon H only
-              are divided by √H (a random walk); the largest setting wins;
-            - a mapping of σ per state component name (``"x"``, ``"theta"``) or per kind
-              (``"position"``, ``"angle"``, ``"velocity"``), others defaulting;
-            - σ per component ``(n,)`` or a full Q ``(n, n)``.
-        dt: the control period [s], for the defaults of components not given.
-
-    Returns:
-        A diagonal Q (or the matrix given), every σ at least 1e-6.
-    """
-    n = system.state_dim
-    base = default_process_sigma(system, dt if dt is not None else 0.05)
-    kinds = {
-        "position": list(system.config_indices[: min(2, len(system.config_indices))]),
-        "angle": list(system.angle_indices),
-        "velocity": [i for i in range(n) if i not in system.config_indices],
-    }
-    if hasattr(source, "horizon") or (
-        isinstance(source, Sequence) and source and hasattr(source[0], "horizon")
-    ):
-        row = _gap_row(source)
-        shrink = math.sqrt(row.horizon)
-        sigma = base.copy()
-        for kind, stat, k in (
-            ("position", row.position, 2),
-            ("angle", row.heading, 1),
-            ("velocity", row.velocity, len(kinds["velocity"])),
-        ):
-            if kinds[kind] and math.isfinite(stat[0]):
-                sigma[kinds[kind]] = _isotropic_sigma(stat[0], k) / shrink
-        return np.diag(np.maximum(sigma, 1e-6) ** 2)
-    if isinstance(source, Mapping):
-        sigma = base.copy()
-        for key, value in source.items():
-            if key in kinds:
-                sigma[kinds[key]] = float(value)
-            elif key in system.state_names:
-                sigma[system.state_names.index(key)] = float(value)
-            else:
-                known = [*kinds, *system.state_names]
-                raise UnknownNameError("process-noise component", key, known)
-        return np.diag(np.maximum(sigma, 1e-6) ** 2)
-    arr = np.asarray(source, dtype=float)
-    if arr.shape == (n,):
-        return np.diag(np.maximum(arr, 1e-6) ** 2)
-    if arr.shape == (n, n):
-        return arr
-    raise ConfigError(
-        f"process noise for {system.name} must be gap rows, a name → σ table, σ of shape "
-        f"({n},) or Q of shape ({n}, {n}); got shape {arr.shape}"
-    )
-
-
-# ------------------------------------------------------------------ measurements
 
 
 def _sensors(world):
@@ -244,7 +172,7 @@ def _odometry(world, odometry: bool | None) -> WheelOdometry | None:
     system = world.scenario.system
     names = list(world.observation_names)
     wheels = ["enc_wheel_l", "enc_wheel_r"]
-    available = system.name == "diff-drive" and all(w in names for w in wheels)
+    available = "differential" in system.tags and all(w in names for w in wheels)
     if odometry and not available:
         raise ConfigError(
             "wheel odometry needs a differential drive with encoders on wheel_l and wheel_r; "
@@ -288,6 +216,7 @@ def _nonlinear(cls, filter_name: str):
             system, dt, model, sig, obs_index=columns, process_noise=Q, odometry=odo, **params
         )
 
+    build.__doc__ = f"{cls.__name__} ({filter_name}) from the readings the system predicts."
     return build
 
 
@@ -302,6 +231,7 @@ def _particle(
     gap=None,
     **params: Any,
 ) -> Filter:
+    """A particle filter for global localisation in the known map."""
     system = world.scenario.system
     dt = world.control_period
     floor = {**ParticleFilter.SIGMA_FLOOR, **(sigma_floor or {})}
@@ -323,29 +253,65 @@ def _particle(
     )
 
 
-FILTERS: dict[str, Callable[..., Filter]] = {
-    "perfect": lambda world, **params: PerfectState(**params),
-    "kalman": _kalman,
-    "ekf": _nonlinear(ExtendedKalman, "ekf"),
-    "ukf": _nonlinear(UnscentedKalman, "ukf"),
-    "history": _nonlinear(HistoryFilter, "history"),
-    "particle": _particle,
-    "sensor-feedback": lambda world, **params: SensorFeedback(
-        world.scenario.system, world.observation_names, **params
-    ),
-}
+@FILTERS.register("perfect", params_from=(PerfectState,))
+def _perfect(world, **params: Any) -> Filter:
+    """The true state: perfect state feedback."""
+    return PerfectState(**params)
+
+
+@FILTERS.register("sensor-feedback", params_from=(SensorFeedback,))
+def _sensor_feedback(world, **params: Any) -> Filter:
+    """The reactive I-state η = y: the readings themselves, no model, no memory."""
+    return SensorFeedback(world.scenario.system, world.observation_names, **params)
+
+
+for _name, _cls in (("ekf", ExtendedKalman), ("ukf", UnscentedKalman), ("history", HistoryFilter)):
+    FILTERS.register(_name, _nonlinear(_cls, _name), params_from=(_cls,))
+FILTERS.register("particle", _particle, params_from=(ParticleFilter,))
 
 
 def filter_names() -> list[str]:
-    """Names accepted by :func:`make_filter`."""
-    return sorted(FILTERS)
+    """Names accepted by :func:`make_filter` (built-in and entry-point plugins)."""
+    return FILTERS.names()
+
+
+def resolve_filter(name: str, system) -> str:
+    """A suite's pseudo-filters by the system's tags: ``auto`` → ``kalman`` for ``linear``
+    systems, ``perfect`` otherwise; ``estimate`` → ``kalman`` for ``linear`` systems,
+    ``ukf`` otherwise (always a filtered estimate). Other names are returned as given."""
+    linear = "linear" in system.tags
+    if name == "auto":
+        return "kalman" if linear else "perfect"
+    if name == "estimate":
+        return "kalman" if linear else "ukf"
+    return name
+
+
+def check_filter(name: str, system, params: Mapping[str, Any] | None = None) -> Entry:
+    """ConfigError (one line) unless filter ``name`` exists, takes ``params`` and works for
+    ``system``; nothing is built."""
+    entry = FILTERS.check(name, params)
+    missing = entry.missing(system.tags)
+    if missing:
+        raise ConfigError(
+            f"filter {name!r} cannot estimate {system.name!r}: it needs "
+            f"{' and '.join(missing)}, and {system.name!r} has "
+            f"{', '.join(sorted(system.tags)) or 'no tags'}; use 'auto', 'ukf' or 'perfect'"
+        )
+    return entry
 
 
 def make_filter(name: str, world, **params: Any) -> Filter:
-    """Build the filter ``name`` for ``world``'s sensors (``params`` to its constructor)."""
-    if name not in FILTERS:
-        raise UnknownNameError("filter", name, filter_names())
-    try:
-        return FILTERS[name](world, **params)
-    except TypeError as exc:
-        raise ConfigError(f"filter {name!r}: bad parameters ({exc})") from None
+    """Build the filter ``name`` for ``world``'s sensors (``params`` go to its factory).
+
+    The parameters and the system's capabilities are checked first; a factory that
+    returns something without ``reset`` and ``update`` is refused.
+    """
+    entry = check_filter(name, world.scenario.system, params)
+    filt = entry.factory(world, **params)
+    if not (callable(getattr(filt, "reset", None)) and callable(getattr(filt, "update", None))):
+        raise ConfigError(
+            f"filter {name!r} returned {type(filt).__name__}, which has no reset/update; a "
+            "filter factory is factory(world, **params) -> wf_mujoco.sensing.Filter"
+        )
+    return filt

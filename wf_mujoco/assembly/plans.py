@@ -1,6 +1,13 @@
 """Plans by name, so that the CLI and suites can ask for ``--plan NAME``.
 
-``make_plan(name, scenario, **params)`` builds a plan for a scenario. Names:
+``make_plan(name, scenario, **params)`` builds a plan for a scenario; :data:`PLANS` is the
+registry (:class:`wf_mujoco.registry.Registry`): each name with the capability tags it
+needs of the system (``plan_requirements``) and its parameters, checked before it is
+built. A plugin plan is a ``"package.module:attribute"`` reference or an entry point in
+the group ``wf_mujoco.plans``: a factory ``factory(scenario, **params) -> Plan`` (a
+:class:`~wf_mujoco.feedback.base.Plan` subclass whose constructor takes
+``(scenario, **params)`` is one), with an optional ``requires`` attribute of tags.
+Names:
 
 - ``tracker``: the system's state-feedback tracker of the scenario's grid reference path
   (pure pursuit for the cars and the differential drive, PD for the double integrator
@@ -39,112 +46,63 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
 from typing import Any
 
 import numpy as np
 
-from wf_mujoco.errors import ConfigError, UnknownNameError
+from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback.base import Plan
+from wf_mujoco.feedback.navigation import NavigationFunctionPlan
 from wf_mujoco.feedback.open_loop import OpenLoop, rest_action
+from wf_mujoco.feedback.reference import (
+    cruise_speed,
+    disc_checker,
+    pursuit_defaults,
+    reference_path,
+    system_tracker,
+    turning_radius,
+)
 from wf_mujoco.feedback.trackers import PDTracker, PurePursuit
+from wf_mujoco.feedback.triangulation import TriangulationPlan
+from wf_mujoco.feedback.value_iteration import SCENARIO_REQUIRES
+from wf_mujoco.registry import Entry, Registry
+from wf_mujoco.sensing.localize import Localize
+from wf_mujoco.trajectory.plans import pipeline_plan, trajopt_plan
+from wf_mujoco.trajectory.tracking import TVLQR, Stanley
 
-PURSUIT_SYSTEMS = ("simple-car", "dubins", "reeds-shepp", "car-trailers", "diff-drive")
-PD_SYSTEMS = ("double-integrator", "lander")
+PLANS = Registry("plan", group="wf_mujoco.plans", skip=1)
+"""Every plan by name: ``factory(scenario, **params) -> Plan``."""
 
-
-def reference_path(
-    scenario, *, approach: float = 0.0, start: np.ndarray | None = None
-) -> np.ndarray:
-    """The grid path ``(K, 2)`` to the goal, kept away from walls where it can be.
-
-    With ``approach`` > 0 and a heading-constrained goal, the path ends with a straight
-    run of that length along the goal heading, so a tracker arrives facing the right way.
-    ``start`` ``(2,)`` replaces the scenario's start position (for replanning).
-    """
-    from wf_mujoco.errors import InfeasibleProblemError
-    from wf_mujoco.planning import grid_path
-    from wf_mujoco.planning.grid import half_width
-
-    system, goal = scenario.system, scenario.goal
-    ix, iy = system.config_indices[:2]
-    end = goal.center[[ix, iy]]
-    h = system.heading_index
-    pre = None
-    if approach > 0 and h is not None and np.isfinite(goal.tolerance[h]):
-        heading = np.array([np.cos(goal.center[h]), np.sin(goal.center[h])])
-        pre = end - approach * heading
-    for margin in (2.0, 1.5, 1.25, 1.05):  # a wide berth first, then as tight as it fits
-        radius = margin * half_width(scenario)
-        checker = _disc_checker(scenario, radius)
-        approaches = [pre] if pre is not None and checker.is_free(pre) else []
-        for target in [*approaches, None]:
-            try:
-                found = grid_path(scenario, clearance_radius=radius, goal=target, start=start)
-                path = found.points
-            except InfeasibleProblemError:
-                continue
-            if target is None:
-                return path
-            if checker.check_trajectory(np.stack([target, end]), 0.05).free:
-                return np.vstack([path, end])
-    return grid_path(scenario, start=start).points
+TRACKED = ("wheeled|point-mass",)
+"""What the system's tracker needs: wheels (pure pursuit) or a point mass (PD)."""
 
 
-def _disc_checker(scenario, radius: float):
-    from wf_mujoco.geometry import CollisionChecker, DiscFootprint
-
-    return CollisionChecker(scenario.workspace, DiscFootprint(radius), (0, 1))
-
-
-def _turning_radius(system) -> float:
-    return float(system.wheelbase / np.tan(system.phi_max))
-
-
+@PLANS.register("pure-pursuit", requires=("wheeled",), params_from=(PurePursuit,))
 def _pure_pursuit(scenario, **params: Any) -> Plan:
-    if scenario.system.name not in PURSUIT_SYSTEMS:
-        raise ConfigError(
-            f"pure-pursuit steers wheeled robots ({', '.join(PURSUIT_SYSTEMS)}), not "
-            f"{scenario.system.name!r}; use plan 'pd' or 'tracker'"
-        )
-    defaults = _pursuit_defaults(scenario)
+    """Pure pursuit of the scenario's grid path (wheeled systems)."""
+    defaults = pursuit_defaults(scenario)
     path = reference_path(scenario, approach=2.0 * defaults["lookahead"])
     return PurePursuit(scenario.system, path, **(defaults | params))
 
 
-def _pursuit_defaults(scenario) -> dict[str, float]:
-    system = scenario.system
-    tol = scenario.goal.tolerance[list(system.config_indices[:2])]
-    if system.name == "diff-drive":
-        speed = 0.6 * system.wheel_speed_max * system.wheel_radius
-        scale = 2.0 * system.axle_length
-    else:
-        speed = 0.8 * system.speed_max
-        scale = 1.0 * _turning_radius(system)
-    # Stop halfway into the goal's tolerance: stopping on its boundary leaves an estimate
-    # a few millimetres off outside the goal for good.
-    stop = 0.5 * float(min(tol))
-    return {"lookahead": float(scale), "speed": float(speed), "goal_tolerance": stop}
-
-
+@PLANS.register("pd", requires=("point-mass",), params_from=(PDTracker,))
 def _pd(scenario, **params: Any) -> Plan:
-    if scenario.system.name not in PD_SYSTEMS:
-        raise ConfigError(
-            f"pd drives point masses ({', '.join(PD_SYSTEMS)}), not {scenario.system.name!r}; "
-            "use plan 'pure-pursuit' or 'tracker'"
-        )
+    """PD tracking of the scenario's grid path (point masses)."""
     return PDTracker(scenario.system, reference_path(scenario), **params)
 
 
+@PLANS.register("tracker", requires=TRACKED, params_from=(PurePursuit, PDTracker))
 def _tracker(scenario, **params: Any) -> Plan:
-    if scenario.system.name in PD_SYSTEMS:
+    """The system's tracker of the grid path: PD for point masses, else pure pursuit."""
+    if "point-mass" in scenario.system.tags:
         return _pd(scenario, **params)
     return _pure_pursuit(scenario, **params)
 
 
+@PLANS.register("open-loop", requires=TRACKED, params_from=(PurePursuit, PDTracker))
 def _open_loop(scenario, **params: Any) -> Plan:
-    import dataclasses
-
+    """The tracker's actions recorded on the simplified model, replayed blindly."""
     from wf_mujoco.geometry import GoalRegion
     from wf_mujoco.sensing.base import PerfectState
     from wf_mujoco.sim.executor import execute
@@ -164,6 +122,7 @@ def _open_loop(scenario, **params: Any) -> Plan:
     )
 
 
+@PLANS.register("replanning", requires=TRACKED, params_from=(PurePursuit, PDTracker))
 def _replanning(
     scenario,
     *,
@@ -173,21 +132,16 @@ def _replanning(
     budget: float = 2.0,
     **params: Any,
 ) -> Plan:
+    """The tracker, re-planning from the current state whenever it leaves a tube."""
     from wf_mujoco.feedback.replanning import Replanner
 
     system = scenario.system
-    if system.name in PD_SYSTEMS:
+    approach = 0.0
+    if "point-mass" not in system.tags:
+        approach = 2.0 * (pursuit_defaults(scenario) | params)["lookahead"]
 
-        def make_tracker(path):
-            return PDTracker(system, path, **params)
-
-        approach = 0.0
-    else:
-        defaults = _pursuit_defaults(scenario) | params
-        approach = 2.0 * defaults["lookahead"]
-
-        def make_tracker(path):
-            return PurePursuit(system, path, **defaults)
+    def make_tracker(path):
+        return system_tracker(scenario, path, **params)
 
     ix, iy = system.config_indices[:2]
 
@@ -206,9 +160,11 @@ def _replanning(
     return Replanner(scenario, plan_path, make_tracker, tube=tube, min_interval=min_interval)
 
 
-NAVIGATION_SYSTEMS = ("double-integrator", "simple-car", "dubins", "reeds-shepp")
-
-
+@PLANS.register(
+    "navigation-function",
+    requires=("car|point-mass", "planar", "!thrusters"),
+    params_from=(NavigationFunctionPlan,),
+)
 def _navigation(
     scenario,
     *,
@@ -218,29 +174,21 @@ def _navigation(
     **params: Any,
 ) -> Plan:
     """Fig. 12: descend the Euclidean cost-to-go of a disc as wide as the robot."""
-    from wf_mujoco.feedback.navigation import (
-        ExactCostToGo,
-        FastMarchingCostToGo,
-        NavigationFunctionPlan,
-    )
+    from wf_mujoco.feedback.navigation import ExactCostToGo, FastMarchingCostToGo
     from wf_mujoco.planning.grid import half_width
 
     system = scenario.system
-    if system.name not in NAVIGATION_SYSTEMS:
-        raise ConfigError(
-            f"navigation-function plans drive {', '.join(NAVIGATION_SYSTEMS)}, not "
-            f"{system.name!r}; use 'tracker'"
-        )
     ix, iy = system.config_indices[:2]
     goal = scenario.goal.center[[ix, iy]]
     radius = 1.05 * half_width(scenario)
     h = system.heading_index
-    if system.name != "double-integrator" and np.isfinite(scenario.goal.tolerance[h]):
+    steered = "steered" in system.tags
+    if steered and np.isfinite(scenario.goal.tolerance[h]):
         # a goal pose: descend G to a pre-goal point, then drive straight along the heading
-        approach = params.setdefault("approach", 2.0 * _turning_radius(system))
+        approach = params.setdefault("approach", 2.0 * turning_radius(system))
         heading = float(scenario.goal.center[h])
         pre = goal - approach * np.array([np.cos(heading), np.sin(heading)])
-        checker = _disc_checker(scenario, radius)
+        checker = disc_checker(scenario, radius)
         if approach > 0 and checker.check_trajectory(np.stack([pre, goal]), 0.05).free:
             params["goal_heading"], goal = heading, pre
         else:
@@ -254,54 +202,37 @@ def _navigation(
     else:
         raise ConfigError(f"unknown method {method!r}; use 'exact' or 'fast-marching'")
     if speed is None:
-        speed = 0.8 if system.name == "double-integrator" else 0.8 * system.speed_max
-    if system.name != "double-integrator":
-        params.setdefault("lookahead", _turning_radius(system))
+        speed = cruise_speed(system)
+    if steered:
+        params.setdefault("lookahead", turning_radius(system))
     params.setdefault("slow_radius", 1.0)
     return NavigationFunctionPlan(ctg, system, speed, **params)
 
 
-TRIANGULATION_SYSTEMS = (*NAVIGATION_SYSTEMS, "diff-drive")
-
-
+@PLANS.register(
+    "triangulation",
+    requires=("car|point-mass|differential", "planar", "!thrusters"),
+    params_from=(TriangulationPlan,),
+)
 def _triangulation(
     scenario, *, smooth: bool = True, speed: float | None = None, **params: Any
 ) -> Plan:
     """Fig. 11: a vector field over a triangulation of the free space, toward the goal."""
-    from wf_mujoco.feedback.triangulation import TriangulationField, TriangulationPlan
+    from wf_mujoco.feedback.triangulation import TriangulationField
     from wf_mujoco.planning.grid import half_width
 
     system = scenario.system
-    if system.name not in TRIANGULATION_SYSTEMS:
-        raise ConfigError(
-            f"triangulation plans drive {', '.join(TRIANGULATION_SYSTEMS)}, not "
-            f"{system.name!r}; use 'tracker'"
-        )
     ix, iy = system.config_indices[:2]
     goal = scenario.goal.center[[ix, iy]]
     field = TriangulationField(scenario.workspace, goal, radius=1.05 * half_width(scenario))
     if speed is None:
-        if system.name == "diff-drive":
-            speed = 0.6 * system.wheel_speed_max * system.wheel_radius
-        elif system.name == "double-integrator":
-            speed = 0.8
-        else:
-            speed = 0.8 * system.speed_max
-    if system.name not in ("double-integrator", "diff-drive"):
-        params.setdefault("lookahead", _turning_radius(system))
+        speed = cruise_speed(system)
+    if "steered" in system.tags:
+        params.setdefault("lookahead", turning_radius(system))
     return TriangulationPlan(field, system, speed, smooth, **params)
 
 
-VALUE_ITERATION_SYSTEMS = (
-    "double-integrator",
-    "simple-car",
-    "dubins",
-    "reeds-shepp",
-    "diff-drive",
-    "lander",
-)
-
-
+@PLANS.register("value-iteration", requires=SCENARIO_REQUIRES)
 def _value_iteration(
     scenario,
     *,
@@ -343,90 +274,108 @@ def _value_iteration(
     return vf.policy(hold)
 
 
-def _planner(scenario, *, planner: str = "rrt", **params: Any) -> Plan:
+@PLANS.register("planner")
+def _planner(
+    scenario,
+    *,
+    planner: str = "rrt",
+    execution: str = "open-loop",
+    budget: float = 10.0,
+    iterations: int | None = None,
+    seed: int = 0,
+    dt: float | None = None,
+    tracker: dict[str, Any] | None = None,
+    **planner_params: Any,
+) -> Plan:
+    """A Section II planner's solution, replayed open loop or tracked; the planner's own
+    parameters are checked by the planner registry before it solves."""
     from wf_mujoco.feedback.planned import planned_plan
+    from wf_mujoco.planning import PLANNERS
 
-    return planned_plan(scenario, planner, **params)
+    PLANNERS.check(planner, planner_params)
+    return planned_plan(
+        scenario,
+        planner,
+        execution=execution,
+        budget=budget,
+        iterations=iterations,
+        seed=seed,
+        dt=dt,
+        tracker=tracker,
+        **planner_params,
+    )
 
 
-def _pipeline(scenario, **params: Any) -> Plan:
-    from wf_mujoco.trajectory.plans import pipeline_plan
-
-    return pipeline_plan(scenario, **params)
-
-
-def _trajopt(scenario, **params: Any) -> Plan:
-    from wf_mujoco.trajectory.plans import trajopt_plan
-
-    return trajopt_plan(scenario, **params)
+# The tracker's parameters go to TVLQR, Stanley or pure pursuit, by ``tracker``.
+_TRACKER_CLASSES = (TVLQR, Stanley, PurePursuit)
+PLANS.register("pipeline", pipeline_plan, requires=TRACKED, params_from=_TRACKER_CLASSES)
+PLANS.register("trajopt", trajopt_plan, requires=TRACKED, params_from=_TRACKER_CLASSES)
 
 
+@PLANS.register("localize", requires=("wheeled",), params_from=(Localize,))
 def _localize(
     scenario, *, task: str = "replanning", task_params: dict | None = None, **params: Any
 ) -> Plan:
     """IV: resolve an ambiguous posterior (particle filter) first, then run ``task``."""
-    import dataclasses
-
-    from wf_mujoco.sensing.localize import Localize
-
     if task == "localize" or task not in PLANS:
         raise ConfigError(
             f"plan 'localize': task {task!r} is not a plan to commit to; use one of "
             f"{', '.join(n for n in plan_names() if n != 'localize')}"
         )
     task_params = dict(task_params or {})
+    PLANS.check(task, task_params)
 
     def commit(state: np.ndarray) -> Plan:
         # The task plan starts from the committed mode, as if it were the scenario's start.
         return make_plan(task, dataclasses.replace(scenario, start=state), **task_params)
 
-    if scenario.system.name in PURSUIT_SYSTEMS:
-        defaults = _pursuit_defaults(scenario)
+    if "steered" in scenario.system.tags or "differential" in scenario.system.tags:
+        defaults = pursuit_defaults(scenario)
         params = {"lookahead": defaults["lookahead"], "speed": defaults["speed"]} | params
     return Localize(scenario, commit, **params)
 
 
-PLANS: dict[str, Callable[..., Plan]] = {
-    "tracker": _tracker,
-    "pure-pursuit": _pure_pursuit,
-    "pd": _pd,
-    "open-loop": _open_loop,
-    "replanning": _replanning,
-    "navigation-function": _navigation,
-    "triangulation": _triangulation,
-    "planner": _planner,
-    "pipeline": _pipeline,
-    "trajopt": _trajopt,
-    "value-iteration": _value_iteration,
-    "localize": _localize,
-}
-
-
-SUPPORTED: dict[str, tuple[str, ...]] = {
-    "pure-pursuit": PURSUIT_SYSTEMS,
-    "pd": PD_SYSTEMS,
-    "navigation-function": NAVIGATION_SYSTEMS,
-    "triangulation": TRIANGULATION_SYSTEMS,
-    "value-iteration": VALUE_ITERATION_SYSTEMS,
-    "localize": PURSUIT_SYSTEMS,
-}
-
-
-def plan_supports(name: str, system_name: str) -> bool:
-    """Whether plan ``name`` can drive the system ``system_name`` (others drive every one)."""
-    return system_name in SUPPORTED.get(name, (system_name,))
-
-
 def plan_names() -> list[str]:
-    """Names accepted by :func:`make_plan`."""
-    return sorted(PLANS)
+    """Names accepted by :func:`make_plan` (built-in and entry-point plugins)."""
+    return PLANS.names()
+
+
+def plan_entry(name: str) -> Entry:
+    """The registry entry of plan ``name`` (a name or a ``module:attr`` reference)."""
+    return PLANS.get(name)
+
+
+def plan_supports(name: str, system) -> bool:
+    """Whether plan ``name`` can drive ``system`` (its requirements hold for its tags)."""
+    return PLANS.get(name).supports(system.tags)
+
+
+def check_plan(name: str, system, params: dict[str, Any] | None = None) -> Entry:
+    """ConfigError (one line) unless plan ``name`` exists, takes ``params`` and can drive
+    ``system``; nothing is built."""
+    entry = PLANS.check(name, params)
+    missing = entry.missing(system.tags)
+    if missing:
+        raise ConfigError(
+            f"plan {name!r} cannot drive {system.name!r}: it needs {' and '.join(missing)}, "
+            f"and {system.name!r} has {', '.join(sorted(system.tags)) or 'no tags'}; "
+            "use 'tracker', which picks the system's tracker"
+        )
+    return entry
 
 
 def make_plan(name: str, scenario, **params: Any) -> Plan:
-    """Build the plan called ``name`` for ``scenario`` (``params`` go to its constructor)."""
-    if name not in PLANS:
-        raise UnknownNameError("plan", name, plan_names())
-    try:
-        return PLANS[name](scenario, **params)
-    except TypeError as exc:
-        raise ConfigError(f"plan {name!r}: bad parameters ({exc})") from None
+    """Build the plan called ``name`` for ``scenario`` (``params`` go to its factory).
+
+    The parameters and the system's capabilities are checked first (ConfigError naming
+    the accepted parameters or the missing tags); a factory that returns something other
+    than a Plan is refused.
+    """
+    entry = check_plan(name, scenario.system, params)
+    plan = entry.factory(scenario, **params)
+    if not isinstance(plan, Plan):
+        raise ConfigError(
+            f"plan {name!r} returned {type(plan).__name__}, not a wf_mujoco.feedback.Plan; "
+            "a plan factory is factory(scenario, **params) -> Plan"
+        )
+    return plan
