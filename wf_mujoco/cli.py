@@ -1,9 +1,17 @@
 """The ``wf-mujoco`` command.
 
-wf-mujoco demo [--out DIR] [--rollouts N] [--seed S] [--scenario NAME ...]
-wf-mujoco scenarios list [--tag TAG]
-wf-mujoco scenarios show NAME_OR_PATH [--out FILE.png]
-wf-mujoco systems list
+wf-mujoco demo [--out DIR] [--suite NAME] [--workers N] [--no-videos]
+wf-mujoco rollout SCENARIO [--plan NAME] [--plan-param K=V ...] [--filter NAME]
+                  [--filter-param K=V ...] [--planner NAME] [--mismatch K=V ...] [--json]
+wf-mujoco render SCENARIO --out FILE.mp4 [the rollout options]
+wf-mujoco gap SCENARIO [--samples N] [--horizon H]
+wf-mujoco suite list | show | run | status | report | export
+wf-mujoco scenarios list [--tag TAG] | show NAME_OR_PATH [--out FILE.png]
+wf-mujoco plans list | filters list | planners list | systems list | mismatch list [--json]
+
+Wherever a name is taken (``--plan``, ``--filter``, ``--planner``), a plugin reference
+``package.module:attribute`` is too; ``K=V`` values are TOML (``kp=2.0``,
+``cells=[41, 41, 9, 9]``, ``method="fast-marching"``), bare words are strings.
 """
 
 from __future__ import annotations
@@ -37,8 +45,30 @@ def _parser() -> argparse.ArgumentParser:
 
     def world_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("scenario", help="a built-in scenario name or a .toml path")
-        p.add_argument("--plan", default="tracker", help="plan name (default: tracker)")
+        p.add_argument(
+            "--plan",
+            help="plan name or package.module:attr (default: tracker; 'planner' with --planner)",
+        )
+        p.add_argument(
+            "--plan-param",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="a parameter of the plan (repeatable; see `wf-mujoco plans list`)",
+        )
         p.add_argument("--filter", default="perfect", help="filter name (default: perfect)")
+        p.add_argument(
+            "--filter-param",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="a parameter of the filter (repeatable; see `wf-mujoco filters list`)",
+        )
+        p.add_argument(
+            "--planner",
+            help="run a Section II planner's solution (plan 'planner' with planner=NAME); "
+            "its parameters go in --plan-param",
+        )
         p.add_argument(
             "--mismatch",
             action="append",
@@ -124,10 +154,22 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("name", help="a built-in name or a path to a .toml file")
     show.add_argument("--out", help="write a figure to this file (png, pdf, svg)")
 
+    for kind, what in (
+        ("plans", "feedback plans"),
+        ("filters", "filters"),
+        ("planners", "Section II planners"),
+        ("mismatch", "mismatch kinds"),
+    ):
+        kp = sub.add_parser(kind, help=f"list the {what}").add_subparsers(
+            dest="action", required=True
+        )
+        kl = kp.add_parser("list", help=f"the {what}, built-in and plugin, with parameters")
+        kl.add_argument("--json", action="store_true", help="print one JSON object per line")
     sysp = sub.add_parser("systems", help="list the system models").add_subparsers(
         dest="action", required=True
     )
-    sysp.add_parser("list", help="list the registered systems")
+    sl = sysp.add_parser("list", help="list the registered systems")
+    sl.add_argument("--json", action="store_true", help="print one JSON object per line")
     return parser
 
 
@@ -160,13 +202,21 @@ def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
     from wf_mujoco.assembly import render_run, run_rollout
 
     sc = scenarios.load(args.scenario)
+    plan_params = parse_params(args.plan_param, "--plan-param")
+    plan = args.plan or ("planner" if args.planner else "tracker")
+    if args.planner:
+        if plan != "planner":
+            raise WfError(f"--planner runs the plan 'planner'; drop --plan {plan} or --planner")
+        plan_params["planner"] = args.planner
     run = run_rollout(
         sc,
-        plan=args.plan,
+        plan=plan,
         filter=args.filter,
         mismatch=args.mismatch,
         seed=args.seed,
         horizon=args.horizon,
+        plan_params=plan_params,
+        filter_params=parse_params(args.filter_param, "--filter-param"),
     )
     r = run.rollout
     metrics = r.metrics(sc) | {"mismatch": r.info["mismatch_values"], "seed": args.seed}
@@ -360,12 +410,97 @@ def _scenarios_show(args: argparse.Namespace) -> None:
         print(f"figure: {save_figure(scenario_figure(sc), args.out)}")
 
 
-def _systems_list(args: argparse.Namespace) -> None:
-    from wf_mujoco import systems
+def parse_params(items: list[str], option: str) -> dict:
+    """``KEY=VALUE`` strings as a dict; VALUE is a TOML value, or a string if it is not one."""
+    import tomllib
 
-    for name in systems.names():
-        s = systems.make(name)
-        print(f"{name:<18} x = ({', '.join(s.state_names)})  u = ({', '.join(s.action_names)})")
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key.isidentifier():
+            raise WfError(f"{option} {item!r}: write KEY=VALUE, e.g. {option} kp=2.0")
+        try:
+            out[key] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key] = value  # a bare word: method=fast-marching
+    return out
+
+
+def _registry_rows(kind: str) -> list[dict]:
+    """Name, origin, capabilities and parameters of every entry of a registry."""
+    from wf_mujoco.registry import REQUIRED
+
+    if kind == "plans":
+        from wf_mujoco.assembly import PLANS as registry
+    elif kind == "filters":
+        from wf_mujoco.assembly import FILTERS as registry
+    elif kind == "planners":
+        from wf_mujoco.planning import PLANNERS as registry
+    elif kind == "mismatch":
+        from wf_mujoco.sim.mismatch import MISMATCH as registry
+    else:
+        from wf_mujoco.systems.registry import SYSTEMS as registry
+    rows = []
+    for entry in registry.entries():
+        params, open_ = entry.parameters()
+        row = {
+            "name": entry.name,
+            "origin": entry.origin,
+            "parameters": {
+                k: ("(required)" if v is REQUIRED else _json_default(v)) for k, v in params.items()
+            },
+            "more_parameters": open_,
+            "summary": entry.summary,
+        }
+        if kind == "systems":
+            try:  # the tags a default-built system carries, those its parameters decide too
+                row["tags"] = sorted(registry.make(entry.name).tags)
+            except Exception:  # a plugin system without defaults: its declared tags
+                row["tags"] = sorted(entry.tags)
+        elif kind == "mismatch":
+            k = entry.factory
+            row |= {"kind": k.kind, "nominal": k.nominal, "unit": k.unit, "summary": k.description}
+            row["requires"] = list(k.requires)
+            del row["parameters"], row["more_parameters"]
+        else:
+            row["requires"] = list(entry.requires)
+        rows.append(row)
+    return rows
+
+
+def _json_default(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    try:
+        json.dumps(value)
+    except TypeError:
+        return repr(value)
+    return value
+
+
+def _registry_list(args: argparse.Namespace) -> None:
+    rows = _registry_rows(args.command)
+    if getattr(args, "json", False):
+        for row in rows:
+            print(json.dumps(row))
+        return
+    for row in rows:
+        needs = row.get("requires")
+        head = row["name"] + ("" if row["origin"] == "built-in" else f"  [{row['origin']}]")
+        print(head)
+        if row.get("summary"):
+            print(f"    {row['summary']}")
+        if "tags" in row:
+            print(f"    tags: {', '.join(row['tags']) or '-'}")
+        if needs is not None:
+            print(f"    needs: {' and '.join(needs) or 'any system'}")
+        if "kind" in row:
+            print(f"    {row['kind']} kind, nominal {row['nominal']:g} {row['unit']}")
+        if "parameters" in row:
+            params = ", ".join(f"{k}={v}" for k, v in row["parameters"].items())
+            more = " (and more, passed on)" if row["more_parameters"] else ""
+            print(f"    parameters: {params or '-'}{more}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -384,7 +519,11 @@ def main(argv: list[str] | None = None) -> int:
         ("suite", "export"): _suite_export,
         ("scenarios", "list"): _scenarios_list,
         ("scenarios", "show"): _scenarios_show,
-        ("systems", "list"): _systems_list,
+        ("systems", "list"): _registry_list,
+        ("plans", "list"): _registry_list,
+        ("filters", "list"): _registry_list,
+        ("planners", "list"): _registry_list,
+        ("mismatch", "list"): _registry_list,
     }
     try:
         handlers[(args.command, getattr(args, "action", None))](args)
@@ -394,6 +533,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("wf-mujoco: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `wf-mujoco plans list | head`
+        sys.stderr.close()
+        return 0
     return 0
 
 

@@ -124,13 +124,17 @@ def _collect(params: list[inspect.Parameter], into: dict[str, Any], skip: int) -
 
 
 def factory_parameters(
-    factory: Callable, skip: int = 0, params_from: Iterable[Callable] = ()
+    factory: Callable,
+    skip: int = 0,
+    params_from: Iterable[Callable | tuple[Callable, int]] = (),
+    hidden: Iterable[str] = (),
 ) -> tuple[dict[str, Any], bool]:
     """``(name → default, open)`` of ``factory`` after its first ``skip`` positional
     parameters; ``open`` is True when it takes ``**kwargs`` that cannot be listed.
 
-    ``params_from`` names where a factory's ``**params`` go: their optional and
-    keyword-only parameters are added (required positional ones are the factory's to give).
+    ``params_from`` names where a factory's ``**params`` go, each a callable or
+    ``(callable, k)`` when the factory itself gives its first k positional arguments:
+    their optional parameters are added. ``hidden`` are names the factory sets itself.
     """
     found: dict[str, Any] = {}
     if inspect.isclass(factory):
@@ -140,18 +144,18 @@ def factory_parameters(
         if sig is None:
             return {}, True
         open_ = _collect(list(sig.parameters.values()), found, skip)
-    targets = list(params_from)
+    targets = [t if isinstance(t, tuple) else (t, 0) for t in params_from]
     if open_ and targets:
         open_ = False
-        for target in targets:
+        for target, given in targets:
             extra: dict[str, Any] = {}
             if inspect.isclass(target):
-                extra, more = _class_parameters(target, 0)
+                extra, more = _class_parameters(target, given)
             else:
                 sig = _signature(target)
-                more = sig is None or _collect(list(sig.parameters.values()), extra, 0)
+                more = sig is None or _collect(list(sig.parameters.values()), extra, given)
             for name, default in extra.items():
-                if default is not REQUIRED:
+                if default is not REQUIRED and name not in hidden:
                     found.setdefault(name, default)
             open_ = open_ or more
     return found, open_
@@ -187,7 +191,9 @@ class Entry:
         requires: capabilities it needs of the system: tags, ``"a|b"`` or ``"!a"``.
         skip: leading positional arguments every factory of the kind takes (the scenario
             of a plan, the world of a filter), not parameters.
-        params_from: where the factory's ``**params`` go, for checking them.
+        params_from: where the factory's ``**params`` go, for checking them (see
+            :func:`factory_parameters`).
+        hidden: parameters of those targets that the factory sets itself.
         origin: ``"built-in"``, ``"entry point <dist>"`` or ``"reference"``.
         summary: one line of what it is (the factory's docstring's first line).
     """
@@ -197,7 +203,8 @@ class Entry:
     tags: frozenset[str] = frozenset()
     requires: tuple[str, ...] = ()
     skip: int = 0
-    params_from: tuple[Callable, ...] = ()
+    params_from: tuple[Callable | tuple[Callable, int], ...] = ()
+    hidden: tuple[str, ...] = ()
     origin: str = "built-in"
     summary: str = ""
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
@@ -210,7 +217,7 @@ class Entry:
                 self._cache["params"] = ({}, False)
             else:
                 self._cache["params"] = factory_parameters(
-                    self.factory, self.skip, self.params_from
+                    self.factory, self.skip, self.params_from, self.hidden
                 )
         found, open_ = self._cache["params"]
         return dict(found), open_
@@ -276,7 +283,8 @@ class Registry:
         *,
         tags: Iterable[str] | None = None,
         requires: Iterable[str] | None = None,
-        params_from: Iterable[Callable] = (),
+        params_from: Iterable[Callable | tuple[Callable, int]] = (),
+        hidden: Iterable[str] = (),
         replace: bool = False,
         origin: str = "built-in",
     ):
@@ -298,12 +306,14 @@ class Registry:
                             f"{self.kind} {name!r} is already registered; pass replace=True "
                             "or pick another name"
                         )
-                self._entries[name] = self._entry(name, obj, tags, requires, params_from, origin)
+                self._entries[name] = self._entry(
+                    name, obj, tags, requires, params_from, origin, hidden
+                )
             return obj
 
         return add if factory is None else add(factory)
 
-    def _entry(self, name, obj, tags, requires, params_from, origin) -> Entry:
+    def _entry(self, name, obj, tags, requires, params_from, origin, hidden=()) -> Entry:
         tags = getattr(obj, "tags", ()) if tags is None else tags
         requires = getattr(obj, "requires", ()) if requires is None else requires
         if isinstance(tags, str) or isinstance(requires, str):
@@ -315,6 +325,7 @@ class Registry:
             tuple(requires),
             self.skip,
             tuple(params_from),
+            tuple(hidden),
             origin,
             _summary(obj),
         )

@@ -68,7 +68,7 @@ _LINEAR_MEASUREMENTS = {"gps_x": 0, "gps_y": 1, "gps_z": 1, "vel_x": 2, "vel_y":
 SIGMA_FLOOR = {"range": 0.05, "other": 1e-3}
 
 
-@FILTERS.register("kalman", requires=("linear",), params_from=(LinearKalman,))
+@FILTERS.register("kalman", requires=("linear",), params_from=((LinearKalman, 4),))
 def _kalman(world, *, gap=None, **params: Any) -> Filter:
     """The linear Kalman filter from GPS and velocimeter readings."""
     names = list(world.observation_names)
@@ -266,8 +266,18 @@ def _sensor_feedback(world, **params: Any) -> Filter:
 
 
 for _name, _cls in (("ekf", ExtendedKalman), ("ukf", UnscentedKalman), ("history", HistoryFilter)):
-    FILTERS.register(_name, _nonlinear(_cls, _name), params_from=(_cls,))
-FILTERS.register("particle", _particle, params_from=(ParticleFilter,))
+    FILTERS.register(
+        _name,
+        _nonlinear(_cls, _name),
+        params_from=((_cls, 4),),
+        hidden=("obs_index", "process_noise", "odometry"),
+    )
+FILTERS.register(
+    "particle",
+    _particle,
+    params_from=((ParticleFilter, 4),),
+    hidden=("obs_index", "process_sigma"),
+)
 
 
 def filter_names() -> list[str]:

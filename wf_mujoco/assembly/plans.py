@@ -163,7 +163,7 @@ def _replanning(
 @PLANS.register(
     "navigation-function",
     requires=("car|point-mass", "planar", "!thrusters"),
-    params_from=(NavigationFunctionPlan,),
+    params_from=((NavigationFunctionPlan, 3),),
 )
 def _navigation(
     scenario,
@@ -212,7 +212,7 @@ def _navigation(
 @PLANS.register(
     "triangulation",
     requires=("car|point-mass|differential", "planar", "!thrusters"),
-    params_from=(TriangulationPlan,),
+    params_from=((TriangulationPlan, 4),),
 )
 def _triangulation(
     scenario, *, smooth: bool = True, speed: float | None = None, **params: Any
@@ -312,7 +312,7 @@ PLANS.register("pipeline", pipeline_plan, requires=TRACKED, params_from=_TRACKER
 PLANS.register("trajopt", trajopt_plan, requires=TRACKED, params_from=_TRACKER_CLASSES)
 
 
-@PLANS.register("localize", requires=("wheeled",), params_from=(Localize,))
+@PLANS.register("localize", requires=("wheeled",), params_from=((Localize, 2),))
 def _localize(
     scenario, *, task: str = "replanning", task_params: dict | None = None, **params: Any
 ) -> Plan:

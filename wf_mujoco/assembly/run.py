@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from wf_mujoco.assembly.filters import make_filter
+from wf_mujoco.assembly.filters import check_filter, make_filter
 from wf_mujoco.assembly.plans import make_plan
 from wf_mujoco.feedback.base import Plan
 from wf_mujoco.sim.executor import Rollout, execute
@@ -41,15 +42,21 @@ def run_rollout(
     mismatch: Sequence[str] | MismatchSpec | None = None,
     seed: int = 0,
     horizon: float | None = None,
+    plan_params: Mapping[str, Any] | None = None,
+    filter_params: Mapping[str, Any] | None = None,
 ) -> RolloutRun:
     """Execute the plan ``plan`` with the filter ``filter`` in a TrueWorld of ``scenario``.
 
-    ``mismatch`` is a MismatchSpec or ``KEY=VALUE`` strings (``mass_scale=uniform:0.2``).
-    The rollout's ``info`` records the names, the seed and every sampled mismatch value.
+    ``plan`` and ``filter`` are registered names or ``module:attr`` plugin references,
+    built with ``plan_params`` and ``filter_params`` (checked against their signatures
+    first). ``mismatch`` is a MismatchSpec or ``KEY=VALUE`` strings
+    (``mass_scale=uniform:0.2``). The rollout's ``info`` records the names, the seed and
+    every sampled mismatch value.
     """
     spec = mismatch if isinstance(mismatch, MismatchSpec) else MismatchSpec.parse(mismatch or [])
+    check_filter(filter, scenario.system, filter_params)
+    the_plan = make_plan(plan, scenario, **dict(plan_params or {}))
     world = TrueWorld(scenario, mismatch=spec, seed=seed)
-    the_plan = make_plan(plan, scenario)
     info = {
         "scenario": scenario.name,
         "plan": plan,
@@ -58,7 +65,8 @@ def run_rollout(
         "mismatch": spec.to_strings(),
         "mismatch_values": world.sample.to_dict(),
     }
-    rollout = execute(world, the_plan, make_filter(filter, world), horizon=horizon, info=info)
+    filt = make_filter(filter, world, **dict(filter_params or {}))
+    rollout = execute(world, the_plan, filt, horizon=horizon, info=info)
     return RolloutRun(rollout, world, the_plan)
 
 

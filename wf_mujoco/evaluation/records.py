@@ -11,6 +11,12 @@ a metric does not apply: no goal reached, no filter, no reference). Statuses:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from wf_mujoco.scenarios.bundle import ScenarioBundle
+
 STATUSES = ("ok", "failed", "diverged", "error")
 
 CELL_KEYS = ("scenario", "plan", "filter", "mismatch", "distribution", "magnitude")
@@ -48,3 +54,32 @@ ROW_KEYS = (
 def cell_key(cell: dict) -> str:
     """The stable string key of a cell: its fields joined by ``|``."""
     return "|".join(str(cell[k]) for k in CELL_KEYS)
+
+
+SCENARIO_KINDS = ("built-in", "file", "inline")
+"""How a suite names a scenario: a built-in name, a file path, or a ``[scenario.NAME]`` table."""
+
+
+@dataclass(frozen=True)
+class SuiteScenario:
+    """One scenario of a suite, as stored with it: what the spec says and its whole text.
+
+    Attributes:
+        ref: the entry of the spec's ``scenarios`` list (a name, a path, a table's name).
+        name: the scenario's name in the cells (the ``scenario`` column of the rows).
+        kind: one of :data:`SCENARIO_KINDS`.
+        bundle: the scenario's TOML text and every file it references.
+    """
+
+    ref: str
+    name: str
+    kind: str
+    bundle: ScenarioBundle
+
+    def describe(self) -> str:
+        """How messages name it: the file's path, the built-in name or the inline table."""
+        if self.kind == "file":
+            return f"scenario file {self.bundle.origin}"
+        if self.kind == "built-in":
+            return f"built-in scenario {self.name!r}"
+        return f"inline scenario [scenario.{self.ref}]"
