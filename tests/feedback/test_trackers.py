@@ -121,7 +121,7 @@ def test_registry_names_and_errors():
     sc = scenarios.load("bug-trap")
     with pytest.raises(UnknownNameError, match="tracker"):
         make_plan("rrt-star", sc)
-    with pytest.raises(ConfigError, match="use plan 'pd'"):
+    with pytest.raises(ConfigError, match="needs wheeled, and 'double-integrator' has "):
         make_plan("pure-pursuit", sc)
-    with pytest.raises(ConfigError, match="bad parameters"):
+    with pytest.raises(ConfigError, match="no parameter 'gain'; accepted parameters: kd, kp, "):
         make_plan("pd", sc, gain=3)
