@@ -27,6 +27,7 @@ from wf_mujoco.errors import ConfigError, InvalidStateError, UnknownNameError
 from wf_mujoco.geometry import DiscFootprint, RectangleChainFootprint, RectangleFootprint
 from wf_mujoco.sim import robots
 from wf_mujoco.sim.base import Adapter
+from wf_mujoco.systems.registry import SYSTEMS
 
 SCENARIOS = scenarios.names()
 # One scenario per registered system that has a MuJoCo model.
@@ -156,9 +157,47 @@ def test_robot_spec_compiles_for_every_scenario_and_rests_at_the_start(name):
     np.testing.assert_allclose(x, sc.start, atol=1e-3)
 
 
-def test_every_registered_system_with_a_model_has_a_scenario():
-    assert set(robots.names()) <= set(systems.names())
-    assert set(SCENARIO_OF) == set(robots.names())
+def test_every_built_in_system_declares_a_registered_template():
+    """Systems find their robot by their own ``robot`` declaration, not by name."""
+    templates = set(robots.names())
+    assert templates == {"car", "trailer", "diff_drive", "lander", "puck"}
+    used = set()
+    built_in = SYSTEMS.names(plugins=False)
+    for name in built_in:
+        system = systems.make(name)
+        assert system.robot in templates, name
+        assert robots.template(system) is robots.ROBOTS.get(system.robot).factory
+        assert robots.asset_name(system) == system.robot
+        used.add(system.robot)
+    assert used == templates  # every template models some system
+    # ... and every system with a model has a library scenario.
+    assert set(SCENARIO_OF) == set(built_in)
+
+
+def test_a_system_without_a_template_is_told_to_give_an_adapter_table():
+    class Plugin(systems.DoubleIntegrator):
+        robot = None
+
+    system = Plugin()
+    for call in (robots.adapter_for, robots.robot_spec, robots.default_footprint):
+        with pytest.raises(ConfigError, match=r"model = .*\[true_world\.adapter\]") as info:
+            call(system)
+        assert "\n" not in str(info.value)
+    assert robots.geometry_keys(system) == ()
+
+
+def test_a_declared_template_needs_its_tags():
+    class Plugin(systems.DoubleIntegrator):
+        robot = "car"
+
+    with pytest.raises(ConfigError, match=r"robot = 'car'.*tags car"):
+        robots.adapter_for(Plugin())
+
+    class Tank(systems.DoubleIntegrator):
+        robot = "tank"
+
+    with pytest.raises(UnknownNameError, match=r"unknown robot 'tank'.*diff_drive"):
+        robots.robot_spec(Tank())
 
 
 def test_chassis_matches_the_footprint():

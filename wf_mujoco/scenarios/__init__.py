@@ -8,7 +8,9 @@
 True
 
 The built-in library is package data (``wf_mujoco/scenarios/library/*.toml``); the file
-format is documented in :mod:`wf_mujoco.scenarios.loader`.
+format is documented in :mod:`wf_mujoco.scenarios.loader`. A :class:`ScenarioBundle`
+(:mod:`wf_mujoco.scenarios.bundle`) holds a scenario with every file it references, so it
+loads without the disk.
 """
 
 from __future__ import annotations
@@ -17,10 +19,24 @@ from importlib.resources import files
 from pathlib import Path
 
 from wf_mujoco.errors import ConfigError, UnknownNameError
-from wf_mujoco.scenarios.base import Scenario, TrueWorldSettings
+from wf_mujoco.scenarios.base import AdapterSpec, MjcfSource, Scenario, TrueWorldSettings
+from wf_mujoco.scenarios.bundle import ScenarioBundle, bundle_builtin, bundle_file, bundle_text
 from wf_mujoco.scenarios.loader import load_file, load_text
 
-__all__ = ["Scenario", "TrueWorldSettings", "load", "load_file", "load_text", "names"]
+__all__ = [
+    "AdapterSpec",
+    "MjcfSource",
+    "Scenario",
+    "ScenarioBundle",
+    "TrueWorldSettings",
+    "bundle_builtin",
+    "bundle_file",
+    "bundle_text",
+    "load",
+    "load_file",
+    "load_text",
+    "names",
+]
 
 
 def _library():
@@ -54,4 +70,10 @@ def load(name_or_path: str | Path) -> Scenario:
     entry = _library().joinpath(f"{text}.toml")
     if not entry.is_file():
         raise UnknownNameError("scenario", text, names())
-    return load_text(entry.read_text(encoding="utf-8"), origin=f"{text}.toml", default_name=text)
+    library = _library()
+    return load_text(
+        entry.read_text(encoding="utf-8"),
+        origin=f"{text}.toml",
+        default_name=text,
+        base_dir=library if isinstance(library, Path) else None,
+    )

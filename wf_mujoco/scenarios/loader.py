@@ -36,17 +36,60 @@ The format, with every key::
     physics_dt = 0.002
     control_period = 0.05
     horizon = 60.0
-    model = "my_car.xml"               # optional: an MJCF file replacing the template
+    model = "my_car.xml"               # optional: an MJCF file, relative to this file's
+                                       #  directory; alone, it replaces the system's
+                                       #  template and keeps its element names
 
-    [sensors]                          # optional, see wf_mujoco.sim.SensorSuite; default
+    [true_world.adapter]               # optional: the MJCF is a robot of your own; the
+    base = "chassis"                   #  robot's root body, a child of <worldbody>: its
+                                       #  subtree is the robot (obstacle contacts, the
+                                       #  mass mismatch); sensors sit at its site "imu",
+                                       #  added at the body's origin if absent
+
+    [true_world.adapter.state]         # every state component of the system, by name:
+    x = "qpos:root[0]"                 #  "qpos:<joint>" a hinge's or slide's position,
+    y = "qpos:root[1]"                 #  "qpos:<joint>[i]" component i of any joint's
+    theta = "yaw:root"                 #  qpos (free: x y z qw qx qy qz), "qvel:<joint>"
+                                       #  and "qvel:<joint>[i]" the same for velocities
+                                       #  (free: world vx vy vz, then body-frame angular),
+                                       #  "yaw:<joint>" the heading of a free or ball
+                                       #  joint's quaternion about the plane's normal
+
+    [[true_world.adapter.actuators]]   # one table per driven actuator of the MJCF
+    name = "left_motor"                #  the actuator
+    action = "omega_l"                 #  the action component (system.action_names)
+    scale = 1.0                        #  ctrl = scale * u + offset (u clipped to U);
+    offset = 0.0                       #  without action, ctrl = offset
+
+    [sensors]                          # optional, see wf_mujoco.scenarios.sensors; default
     gps = true                         # gps + compass + gyro (wheeled robots) or
     compass = true                     # gps + velocimeter (puck, lander)
     rangefinders = 16
     range_max = 3.0
+
+The robot of an adapter table moves in the system's plane (``System.plane``: x–y, the
+lander x–z). Placing it (``set_state``) writes the mapped components and puts every other
+joint of the robot at its MJCF reference position (``qpos0``: a free joint's height and
+tilt are the body's ``pos`` and ``quat``) with zero velocity. Actuators without a table
+get ``ctrl = 0``; every action component must drive at least one. Any geom of the robot
+that touches an obstacle or a wall is a collision; the scene's obstacles carry MuJoCo's
+default contact bit 1 (contype = conaffinity = 1), so give wheels that should touch only
+the floor another bit (the templates use 4) and the MJCF a plane geom named ``floor``
+with both (contype = conaffinity = 5); without one, the scene adds a floor with bit 1.
+
+Files: the MJCF, its ``<include>`` files and its assets (``file`` of mesh, skin, hfield
+and texture, through ``<compiler meshdir texturedir assetdir>``) resolve as MuJoCo
+resolves them, from the main MJCF file's directory, and must stay inside the scenario's
+directory (no absolute paths, no ``..`` above it); ``<model file=...>`` sub-models are
+not supported. They are read when the scenario is loaded — at most 1000 files of 64 MiB
+each — so that the world is built without the disk; :mod:`wf_mujoco.scenarios.bundle`
+keeps them with the text.
 """
 
 from __future__ import annotations
 
+import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -65,7 +108,16 @@ from wf_mujoco.geometry import (
     RectangleFootprint,
     Workspace,
 )
-from wf_mujoco.scenarios.base import Scenario, TrueWorldSettings
+from wf_mujoco.scenarios.base import (
+    STATE_READERS,
+    ActuatorMap,
+    AdapterSpec,
+    MjcfSource,
+    Scenario,
+    StateMap,
+    TrueWorldSettings,
+)
+from wf_mujoco.scenarios.bundle import DiskFiles, MemoryFiles, mjcf_files, scenario_path
 from wf_mujoco.scenarios.toml_tools import (
     TomlSource,
     as_float,
@@ -99,21 +151,60 @@ OBSTACLE_KEYS = {
     "polygon": ["kind", "vertices"],
     "disc": ["kind", "center", "radius"],
 }
-TRUE_WORLD_KEYS = ["physics_dt", "control_period", "horizon", "model"]
+TRUE_WORLD_KEYS = ["physics_dt", "control_period", "horizon", "model", "adapter"]
+ADAPTER_KEYS = ["base", "state", "actuators"]
+ACTUATOR_KEYS = ["name", "action", "scale", "offset"]
+_READER = re.compile(r"^(?P<reader>[a-z]+):(?P<joint>[^\[\]]+?)(?:\[(?P<index>\d+)\])?$")
+
+
+def read_text(path: str | Path) -> str:
+    """The text of the scenario file at ``path``; ConfigError (one line) if unreadable."""
+    path = Path(path)
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read scenario file ({exc.strerror})", source=str(path)) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"the scenario file is not UTF-8 text ({exc.reason}); save it as UTF-8",
+            source=str(path),
+        ) from None
 
 
 def load_file(path: str | Path) -> Scenario:
-    """Load and validate the scenario file at ``path``."""
+    """Load and validate the scenario file at ``path`` (and the files it references)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read scenario file ({exc.strerror})", source=str(path)) from None
-    return load_text(text, origin=str(path), default_name=path.stem)
+    return load_text(
+        read_text(path), origin=str(path), default_name=path.stem, base_dir=path.parent
+    )
 
 
-def load_text(text: str, *, origin: str = "<string>", default_name: str = "scenario") -> Scenario:
-    """Parse and validate a scenario from TOML ``text``; errors name ``origin``."""
+def load_text(
+    text: str,
+    *,
+    origin: str = "<string>",
+    default_name: str = "scenario",
+    files: Mapping[str, bytes] | None = None,
+    base_dir: str | Path | None = None,
+) -> Scenario:
+    """Parse and validate a scenario from TOML ``text``; errors name ``origin``.
+
+    Args:
+        text: the scenario's TOML.
+        origin: where it came from, for messages (a file path, ``"<string>"``).
+        default_name: the name when the TOML has none.
+        files: the files it references (its MJCF and the MJCF's includes and assets),
+            posix paths relative to the scenario's directory → contents; given, the disk
+            is never read. None: read them from ``base_dir``.
+        base_dir: the scenario's directory on the disk; default the directory of
+            ``origin`` when it is a path, else the working directory.
+    """
+    if files is not None:
+        source: DiskFiles | MemoryFiles = MemoryFiles(files, origin)
+    elif base_dir is not None:
+        source = DiskFiles(base_dir)
+    else:
+        source = DiskFiles(Path(origin).parent if not origin.startswith("<") else Path.cwd())
     src = TomlSource(text, origin)
     doc = src.parse()
     check_keys(doc, TOP_KEYS, src, None)
@@ -147,7 +238,7 @@ def load_text(text: str, *, origin: str = "<string>", default_name: str = "scena
             f"the goal centre {goal.center.tolist()} is in collision; move it into free space",
         )
 
-    true_world = _true_world(doc.get("true_world", {}), src)
+    true_world = _true_world(doc.get("true_world", {}), src, source, system)
     sensors = _sensors(doc["sensors"], src) if "sensors" in doc else None
     return Scenario(
         name=name,
@@ -165,7 +256,7 @@ def load_text(text: str, *, origin: str = "<string>", default_name: str = "scena
 
 
 def _sensors(value: Any, src: TomlSource):
-    from wf_mujoco.sim.sensors import SensorSuite
+    from wf_mujoco.scenarios.sensors import SensorSuite
 
     table = as_table(value, src, "sensors")
     try:
@@ -308,7 +399,9 @@ def _goal(
     )
 
 
-def _true_world(value: Any, src: TomlSource) -> TrueWorldSettings:
+def _true_world(
+    value: Any, src: TomlSource, files: DiskFiles | MemoryFiles, system: systems.System
+) -> TrueWorldSettings:
     table = as_table(value, src, "true_world")
     check_keys(table, TRUE_WORLD_KEYS, src, "true_world")
     kwargs: dict[str, Any] = {}
@@ -316,17 +409,109 @@ def _true_world(value: Any, src: TomlSource) -> TrueWorldSettings:
         if key in table:
             kwargs[key] = as_float(table[key], src, f"true_world.{key}", positive=True)
     if "model" in table:
-        model = Path(as_str(table["model"], src, "true_world.model"))
-        if not model.is_absolute() and src.origin not in ("<string>",):
-            model = Path(src.origin).parent / model
-        if not model.is_file():
+        given = as_str(table["model"], src, "true_world.model")
+        try:
+            rel = scenario_path(given, what="the MJCF file", source=None)
+        except ConfigError as exc:
+            raise src.error("true_world.model", exc.detail) from None
+        location = files.location(rel)
+        if not files.exists(rel):
             raise src.error(
                 "true_world.model",
-                f"no MJCF file at {model}; give a path (relative to the scenario file) to a "
-                "model with the element names of the system's template in assets/",
+                f"no MJCF file at {location}; give a path (relative to the scenario file) to "
+                "a model with the element names of the system's template in assets/, or to "
+                "your robot's MJCF with a [true_world.adapter] table",
             )
-        kwargs["model"] = str(model)
+        kwargs["model"] = location
+        kwargs["mjcf"] = MjcfSource(rel, mjcf_files(rel, files), location)
+    if "adapter" in table:
+        if "model" not in table:
+            raise src.error(
+                "true_world.adapter",
+                'an adapter table needs the robot\'s MJCF: add model = "my_robot.xml" to '
+                "[true_world]",
+            )
+        kwargs["adapter"] = _adapter(table["adapter"], src, system)
     return _build(src, "true_world", TrueWorldSettings, **kwargs)
+
+
+def _adapter(value: Any, src: TomlSource, system: systems.System) -> AdapterSpec:
+    """The ``[true_world.adapter]`` table, checked against the system's x and u."""
+    section = "true_world.adapter"
+    table = as_table(value, src, section)
+    check_keys(table, ADAPTER_KEYS, src, section)
+    base = as_str(require(table, "base", src, section), src, f"{section}.base")
+    if not base:
+        raise src.error(f"{section}.base", "give the name of the robot's root body")
+    state_table = as_table(require(table, "state", src, section), src, f"{section}.state")
+    check_keys(state_table, list(system.state_names), src, f"{section}.state")
+    state = []
+    for name in system.state_names:
+        key = f"{section}.state.{name}"
+        if name not in state_table:
+            raise ConfigError(
+                f"the state component {name!r} of {system.name!r} is not mapped; add "
+                f'{name} = "qpos:<joint>" (or qvel:, yaw:) to [{section}.state]',
+                source=src.where(f"{section}.state"),
+                key=key,
+            )
+        state.append(_state_map(name, as_str(state_table[name], src, key), src, key))
+    raw = require(table, "actuators", src, section)
+    if not isinstance(raw, list) or not raw:
+        raise src.error(
+            f"{section}.actuators",
+            "actuators must be a non-empty array of tables: [[true_world.adapter.actuators]]",
+        )
+    actuators = [_actuator(item, i, src, system) for i, item in enumerate(raw)]
+    names = [a.name for a in actuators]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            raise src.error(
+                f"{section}.actuators.{i}.name",
+                f"actuator {name!r} is listed twice; give each actuator one table",
+            )
+    spec = AdapterSpec(base, tuple(state), tuple(actuators))
+    try:
+        spec.check(system)
+    except ConfigError as exc:
+        raise src.error(exc.key or section, exc.detail) from None
+    return spec
+
+
+def _state_map(name: str, text: str, src: TomlSource, key: str) -> StateMap:
+    match = _READER.match(text.strip())
+    if match is None or match["reader"] not in STATE_READERS:
+        raise src.error(
+            key,
+            f'{text!r} is not a state reader; use "qpos:<joint>", "qpos:<joint>[i]", '
+            '"qvel:<joint>", "qvel:<joint>[i]" or "yaw:<joint>"',
+        )
+    index = None if match["index"] is None else int(match["index"])
+    if match["reader"] == "yaw" and index is not None:
+        raise src.error(key, f"{text!r}: yaw reads the whole quaternion; drop the [index]")
+    return StateMap(name, match["reader"], match["joint"].strip(), index)
+
+
+def _actuator(value: Any, i: int, src: TomlSource, system: systems.System) -> ActuatorMap:
+    section = f"true_world.adapter.actuators.{i}"
+    table = as_table(value, src, section)
+    check_keys(table, ACTUATOR_KEYS, src, section)
+    name = as_str(require(table, "name", src, section), src, f"{section}.name")
+    action = None
+    if "action" in table:
+        action = as_str(table["action"], src, f"{section}.action")
+        if action not in system.action_names:
+            raise src.error(
+                f"{section}.action",
+                f"{action!r} is not an action component of {system.name!r}; use one of "
+                f"{', '.join(system.action_names)}",
+            )
+    scale = as_float(table.get("scale", 1.0), src, f"{section}.scale")
+    offset = as_float(table.get("offset", 0.0), src, f"{section}.offset")
+    for key, v in (("scale", scale), ("offset", offset)):
+        if not np.isfinite(v):
+            raise src.error(f"{section}.{key}", f"{key} must be finite, got {v}")
+    return ActuatorMap(name, action, scale, offset)
 
 
 def _build(src: TomlSource, key: str, cls, **kwargs):

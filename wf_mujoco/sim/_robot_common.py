@@ -1,7 +1,9 @@
-"""Pieces shared by the robot models: the model record, frames, name lookups, scale checks."""
+"""Pieces shared by the robot models: the model record, MJCF loading, frames, name
+lookups, scale checks."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -9,9 +11,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from wf_mujoco import resources
 from wf_mujoco.angles import wrap_angle
 from wf_mujoco.errors import ConfigError, unknown_keys
 from wf_mujoco.geometry import Footprint
+from wf_mujoco.scenarios.base import MjcfSource
 from wf_mujoco.sim.base import Adapter, BoundIndices
 from wf_mujoco.systems import System
 from wf_mujoco.systems.base import real_param
@@ -30,6 +34,9 @@ GROUND_BIT = 4
 class RobotModel:
     """How one family of systems becomes a MuJoCo model.
 
+    Registered by template name in :data:`wf_mujoco.sim.robots.ROBOTS`; a System names
+    its template in its ``robot`` class attribute.
+
     Attributes:
         asset: the MJCF template in ``assets/``.
         geometry_keys: the multiplicative overrides :func:`build` accepts.
@@ -45,6 +52,92 @@ class RobotModel:
     default_footprint: Callable[[Any], Footprint]
     build: Callable[[mujoco.MjSpec, Any, Any, Mapping[str, float]], None]
     adapter: Callable[[Any], Adapter]
+
+
+def one_line(exc: BaseException) -> str:
+    """MuJoCo's (multi-line) message on one line."""
+    return "; ".join(part.strip() for part in str(exc).splitlines() if part.strip())
+
+
+def load_spec(
+    mjcf: MjcfSource | str | os.PathLike | None, asset: str | None = None
+) -> tuple[mujoco.MjSpec, str]:
+    """The editable spec of an MJCF and where it came from, for messages.
+
+    ``mjcf``: a :class:`~wf_mujoco.scenarios.base.MjcfSource` (compiled from memory: its
+    includes through a MuJoCo VFS, its assets through ``spec.assets``, so nothing is read
+    from the disk), a path, or None for the template ``asset`` in ``assets/``.
+    Invalid MJCF raises a one-line ConfigError with MuJoCo's message and the file.
+    """
+    if isinstance(mjcf, MjcfSource):
+        source = mjcf.location
+    elif mjcf is None:
+        source = f"assets/{asset}.xml"
+    else:
+        source = os.fspath(mjcf)
+    try:
+        if isinstance(mjcf, MjcfSource):
+            files = mjcf.references()
+            vfs = mujoco.MjVfs()
+            for name, data in files.items():
+                vfs[name] = data
+            try:
+                spec = mujoco.MjSpec.from_string(mjcf.xml, vfs=vfs)
+            finally:
+                vfs.close()
+            # Meshes and textures are read when compiling: the spec keeps them with it.
+            spec.assets = files
+        elif mjcf is None:
+            spec = mujoco.MjSpec.from_string(resources.asset_xml(asset))
+        else:
+            spec = mujoco.MjSpec.from_file(source)
+    except ValueError as exc:
+        raise ConfigError(f"invalid MJCF: {one_line(exc)}", source=source) from None
+    return spec, source
+
+
+class CheckedSpec:
+    """An MjSpec whose lookups by name (``body``, ``geom``, ``joint``, ``site``,
+    ``actuator``) raise a one-line ConfigError naming the element, its kind and the file
+    instead of returning None; everything else is the spec's.
+
+    Args:
+        spec: the spec the builder edits.
+        source: the MJCF file, for messages.
+        fix: what to do about a missing element, for messages.
+    """
+
+    _KINDS = ("body", "geom", "joint", "site", "actuator")
+
+    def __init__(self, spec: mujoco.MjSpec, source: str, fix: str):
+        self._spec, self._source, self._fix = spec, source, fix
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._spec, name)
+
+    def find(self, kind: str, name: str) -> Any:
+        """The element ``name`` of ``kind``; ConfigError when the MJCF has none."""
+        element = getattr(self._spec, kind)(name)
+        if element is None:
+            raise ConfigError(
+                f"the MJCF has no {kind} named {name!r}; {self._fix}", source=self._source
+            )
+        return element
+
+    def body(self, name: str) -> Any:
+        return self.find("body", name)
+
+    def geom(self, name: str) -> Any:
+        return self.find("geom", name)
+
+    def joint(self, name: str) -> Any:
+        return self.find("joint", name)
+
+    def site(self, name: str) -> Any:
+        return self.find("site", name)
+
+    def actuator(self, name: str) -> Any:
+        return self.find("actuator", name)
 
 
 def check_scales(
@@ -92,6 +185,11 @@ def _named(model: mujoco.MjModel, kind: str, name: str) -> Any:
             f"the MuJoCo model has no {kind} named {name!r}; build it with "
             "wf_mujoco.sim.robots.robot_spec for this system"
         ) from None
+
+
+def joint_type(model: mujoco.MjModel, name: str) -> int:
+    """The ``mjtJoint`` type of joint ``name``."""
+    return int(_named(model, "joint", name).type[0])
 
 
 _QPOS_WIDTH = {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4}
@@ -166,6 +264,13 @@ class FreeBaseAdapter(BoundAdapter):
     def _rest_joints(self) -> tuple[str, ...]:
         """Joints that x does not determine, set to rest (zero) by :meth:`set_state`."""
         return ()
+
+    def required_names(self) -> dict[str, tuple[str, ...]]:
+        return {
+            "joint": ("root", *self._rest_joints()),
+            "actuator": self._actuators,
+            "geom": (self._wheel,),
+        }
 
     def bind(self, model: mujoco.MjModel) -> None:
         rest = self._rest_joints()

@@ -122,6 +122,9 @@ class SlideAdapter(BoundAdapter):
     _joints: tuple[str, ...] = ()
     _actuators: tuple[str, ...] = ()
 
+    def required_names(self) -> dict[str, tuple[str, ...]]:
+        return {"joint": self._joints, "actuator": self._actuators}
+
     def bind(self, model: mujoco.MjModel) -> None:
         qpos = {j: joint_qpos(model, j) for j in self._joints}
         qvel = {j: joint_dofs(model, j) for j in self._joints}

@@ -18,6 +18,11 @@ and adapters can find their parts by name:
   they touch nothing but the floor, and a robot meets obstacles with its chassis (sized
   to the planning footprint) — see :mod:`wf_mujoco.sim.robots`.
 
+A robot of the user's own (any MJCF with a ``[true_world.adapter]`` table) is brought to
+these conventions when it is built (:mod:`wf_mujoco.sim._robot_custom`): its root body is
+renamed ``base``, gets an ``imu`` site at its origin if it has none, and its geoms meet
+obstacles through whatever contact bits the MJCF gives them.
+
 An :class:`Adapter` maps between a system's state x / action u and MuJoCo's
 ``qpos``/``qvel``/``ctrl``. Its methods take arrays with a leading batch axis, so the same
 code serves one ``MjData`` (batch of 1) and a ``mujoco.batch.Batch``'s bound arrays.
@@ -49,13 +54,20 @@ class Adapter(ABC):
 
     Attributes:
         system_name: the registry name of the simplified model (``"dubins"``, ...).
-        asset: the MJCF model name in ``assets/`` (``"car"``, ...).
-        plane: ``"xy"`` for ground robots, ``"xz"`` for the lander.
+        asset: the MJCF model name in ``assets/`` (``"car"``, ...), ``"custom"`` for a
+            robot of the user's own.
+        plane: ``"xy"`` for ground robots, ``"xz"`` for the lander (the system's plane).
     """
 
     system_name: str
     asset: str
     plane: str = "xy"
+
+    def required_names(self) -> dict[str, tuple[str, ...]]:
+        """MJCF element kind (``"joint"``, ``"actuator"``, ...) → the names :meth:`bind`
+        looks up, so that a user's MJCF is checked (one line per missing element) before
+        it is compiled. None by default."""
+        return {}
 
     @abstractmethod
     def bind(self, model: mujoco.MjModel) -> None:

@@ -110,14 +110,18 @@ def build_world_model(
     """
     system = scenario.system
     sensors = sensors or scenario.sensors or default_sensors(system)
-    keys = set(robots.geometry_keys(system))
+    true_world = scenario.true_world
+    # The MJCF as read when the scenario was loaded (never the disk again), else its path.
+    mjcf = getattr(true_world, "mjcf", None) or true_world.model
+    table = getattr(true_world, "adapter", None)  # a robot of the user's own
+    keys = set(robots.geometry_keys(system, table))
     geometry = {k: v for k, v in (geometry or {}).items() if k in keys}
     spec = robots.robot_spec(
-        system, scenario.footprint, geometry=geometry, mjcf=scenario.true_world.model
+        system, scenario.footprint, geometry=geometry, mjcf=mjcf, adapter_spec=table
     )
     if lag_ready:
         prepare_spec(spec)
-    adapter = robots.adapter_for(system)
+    adapter = robots.adapter_for(system, table)
     add_sensors(spec, sensors, plane=adapter.plane)
     scene = build_scene(scenario, spec, plan_path=plan_path)
     full = scene.spec.copy()

@@ -132,11 +132,16 @@ class System(abc.ABC):
         has_exact_step: True when :meth:`step` uses a closed form instead of RK4.
         plane: the world plane the configuration's (x, y) lies in, ``"xy"`` (ground
             robots) or ``"xz"`` (the lander: horizontal, vertical).
+        robot: the MuJoCo robot template that models the system, a name in
+            ``wf_mujoco.sim.robots.ROBOTS`` (``"car"``, ...) or a ``"module:attribute"``
+            reference; None when there is none (its true world then needs an MJCF and
+            an adapter table).
     """
 
     name: ClassVar[str] = ""
     tags: frozenset[str] = frozenset()
     plane: ClassVar[str] = "xy"
+    robot: ClassVar[str | None] = None
     max_rk4_step: ClassVar[float] = 0.01
     has_exact_step: ClassVar[bool] = False
 

@@ -27,6 +27,8 @@ class DifferentialDrive(System):
         wheel_speed_max: w (rad/s), > 0.
     """
 
+    robot = "diff_drive"  # its MuJoCo template (wf_mujoco.sim.robots.ROBOTS)
+
     has_exact_step = True
 
     def __init__(

@@ -27,6 +27,8 @@ class DoubleIntegrator(System):
         speed_max: velocity bound (m/s), > 0; ``inf`` (default) for none.
     """
 
+    robot = "puck"  # its MuJoCo template (wf_mujoco.sim.robots.ROBOTS)
+
     has_exact_step = True
 
     def __init__(self, dim: int = 2, accel_max: float = 1.0, speed_max: float = float("inf")):

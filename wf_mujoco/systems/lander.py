@@ -28,6 +28,8 @@ class Lander(System):
         gravity: g (m/s², lunar by default), ≥ 0.
     """
 
+    robot = "lander"  # its MuJoCo template (wf_mujoco.sim.robots.ROBOTS)
+
     has_exact_step = True
     plane = "xz"  # q1 horizontal (world x), q2 vertical (world z)
 

@@ -49,6 +49,8 @@ class SimpleCar(System):
         speed_min, speed_max: speed bounds (m/s), speed_min < speed_max.
     """
 
+    robot = "car"  # its MuJoCo template (wf_mujoco.sim.robots.ROBOTS)
+
     has_exact_step = True
 
     def __init__(

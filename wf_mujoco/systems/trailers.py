@@ -34,6 +34,8 @@ class CarTrailers(System):
         speed_min, speed_max: speed bounds (m/s), speed_min < speed_max.
     """
 
+    robot = "trailer"  # its MuJoCo template (wf_mujoco.sim.robots.ROBOTS)
+
     def __init__(
         self,
         num_trailers: int = 1,
