@@ -7,6 +7,13 @@ as it finishes. A rerun on the same database skips the rollouts already stored, 
 interrupted or killed run resumes without losing or repeating any. Every rollout's
 world seed comes from (suite seed, cell, index): the results are the same with one
 worker, several, or Dask.
+
+Each task carries its suite whole (:class:`SuitePayload`: the spec's text, every
+scenario's bundle, the plugins to import and the versions to have), so a worker on
+another machine reads no file. A worker checks the plugins and versions before its first
+task (:mod:`.workers`); one that cannot import a plugin ends the run with one line naming
+it and the plugin. On Dask, every worker is asked the same before anything is submitted,
+and a run left without any worker for ``worker_timeout`` seconds stops.
 """
 
 from __future__ import annotations
@@ -20,10 +27,22 @@ from pathlib import Path
 
 import numpy as np
 
-from wf_mujoco import scenarios
+from wf_mujoco.errors import WfError
 from wf_mujoco.evaluation.metrics import rollout_metrics, suite_status
 from wf_mujoco.evaluation.records import ROW_KEYS
 from wf_mujoco.evaluation.spec import SuiteSpec, load_suite_text
+from wf_mujoco.evaluation.workers import (
+    Plugins,
+    WorkerError,
+    check_dask_workers,
+    check_shippable,
+    check_worker,
+    plugin_names,
+)
+
+WORKER_TIMEOUT = 60.0
+"""s a Dask run waits with no worker at all (none joined yet, or every one gone) before
+it stops with an error."""
 
 
 @dataclass(frozen=True)
@@ -44,22 +63,65 @@ def plan_tasks(spec: SuiteSpec, done: set[tuple[str, int]]) -> list[Task]:
     return tasks
 
 
+@dataclass(frozen=True)
+class SuitePayload:
+    """A suite as shipped to workers with each task: everything to re-parse and run it
+    without reading a file.
+
+    Attributes:
+        text, origin: the spec's TOML and where it came from (for messages).
+        bundles: ``(scenarios entry, ScenarioBundle JSON)`` of every scenario.
+        plugins: ``(kind, name)`` of every plan, filter and mismatch to resolve.
+        versions: ``(package, version)`` the workers must have (:data:`.workers.CHECKED_PACKAGES`).
+    """
+
+    text: str
+    origin: str
+    bundles: tuple[tuple[str, str], ...]
+    plugins: Plugins
+    versions: tuple[tuple[str, str | None], ...]
+
+    @classmethod
+    def of(cls, spec: SuiteSpec) -> SuitePayload:
+        """The payload of ``spec``, with this process's versions."""
+        from wf_mujoco.evaluation import workers  # by module: tests replace runtime_versions
+
+        return cls(
+            spec.text,
+            spec.source,
+            tuple((s.ref, s.bundle.to_json()) for s in spec.sources),
+            plugin_names(spec),
+            tuple(sorted(workers.runtime_versions().items())),
+        )
+
+
 @lru_cache(maxsize=8)
-def _spec(text: str, origin: str) -> SuiteSpec:
-    return load_suite_text(text, origin=origin)
+def _spec(payload: SuitePayload) -> SuiteSpec:
+    """The suite of ``payload``, parsed once per process (from the payload alone)."""
+    from wf_mujoco.scenarios.bundle import ScenarioBundle
+
+    bundles = {ref: ScenarioBundle.from_json(b) for ref, b in payload.bundles}
+    return load_suite_text(payload.text, origin=payload.origin, bundles=bundles)
 
 
-def run_task(text: str, origin: str, task: Task, trajectories: str | None = None) -> list[dict]:
+def run_task(payload: SuitePayload, task: Task, trajectories: str | None = None) -> list[dict]:
     """Run one task and return its rows (one per rollout); never raises for a rollout.
 
     Args:
-        text, origin: the suite's TOML text and where it came from (workers re-parse it).
+        payload: the suite (:meth:`SuitePayload.of`); workers re-parse it, reading no file.
         task: the cell and rollout indices.
         trajectories: directory for ``.npz`` records (per ``keep_trajectories``), or None.
+
+    Raises:
+        WorkerError: this process cannot import one of the suite's plugins, or has other
+            versions than the suite's process: no row of the suite can be trusted here.
     """
     from wf_mujoco.assembly.cells import run_cell
 
-    spec = _spec(text, origin)
+    # Before the spec is parsed: parsing resolves the plugins too, and its error would
+    # not say which worker lacks them.
+    check_worker(payload.plugins, dict(payload.versions))
+    spec = _spec(payload)
     cell = spec.cells()[task.cell]
     seeds = [spec.seed_of(cell, i) for i in task.indices]
     base = {
@@ -69,7 +131,7 @@ def run_task(text: str, origin: str, task: Task, trajectories: str | None = None
     }
     t0 = time.perf_counter()
     try:
-        sc = scenarios.load(cell.scenario)
+        sc = spec.scenario(cell.scenario)
         ran = run_cell(
             sc,
             cell.plan_entry.name,
@@ -83,7 +145,7 @@ def run_task(text: str, origin: str, task: Task, trajectories: str | None = None
                 {"suite": spec.name, "cell": cell.key, "index": i, "seed": s}
                 for i, s in zip(task.indices, seeds, strict=True)
             ],
-            cache_key=cell.scenario,
+            cache_key=spec.bundles[cell.scenario].digest,  # the text, not the name
         )
     except Exception as exc:  # a cell that cannot even start: every rollout is an error
         reason = f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:500]
@@ -156,16 +218,26 @@ def run_suite(
     scheduler: str | None = None,
     dask_local: int | None = None,
     progress: bool = True,
+    worker_timeout: float = WORKER_TIMEOUT,
 ) -> RunStats:
     """Run every rollout of ``spec`` not yet in the database ``db``; resume-safe.
 
     Args:
         spec: the suite.
-        db: the SQLite results file (created if absent; a different suite is refused).
+        db: the SQLite results file (created if absent; a different suite, or a scenario
+            changed since the run started, is refused).
         workers: local worker processes (1: run in this process).
         scheduler: address of a running Dask scheduler (``tcp://host:8786``).
         dask_local: start a Dask LocalCluster with this many worker processes.
         progress: show a progress bar with rate and ETA.
+        worker_timeout: s a Dask run waits with no worker (default :data:`WORKER_TIMEOUT`,
+            60 s) before it stops with an error.
+
+    Raises:
+        ConfigError: a plan, filter or mismatch registered only in this process while
+            the run uses other processes (workers > 1 or Dask).
+        WfError: a worker cannot import a plugin or has other versions (one line naming
+            the worker); a worker died; a Dask run without workers for ``worker_timeout``.
 
     Ctrl-C stops cleanly: what finished is kept, the rest is redone by the next run.
     """
@@ -176,13 +248,21 @@ def run_suite(
     t0 = time.perf_counter()
     stats = RunStats()
     db = Path(db)
+    if scheduler or dask_local:
+        check_shippable(plugin_names(spec), "Dask")
+    elif workers > 1:
+        check_shippable(plugin_names(spec), "spawned")
     traj_dir = None if spec.keep_trajectories == "none" else str(db.with_suffix(".trajectories"))
     with ResultStore(db) as store:
-        store.open_suite(spec.name, spec.text, spec.hash, expected_total=spec.total)
+        store.open_suite(
+            spec.name, spec.text, spec.hash, expected_total=spec.total, scenarios=spec.sources
+        )
         tasks = plan_tasks(spec, store.done())
         todo = sum(len(t.indices) for t in tasks)
         bar = tqdm(total=todo, desc=spec.name, unit="rollout", disable=not progress, smoothing=0.1)
-        results = _results(spec, tasks, traj_dir, workers, scheduler, dask_local)
+        results = _results(
+            SuitePayload.of(spec), tasks, traj_dir, workers, scheduler, dask_local, worker_timeout
+        )
         try:
             for rows in results:
                 ts = time.perf_counter()
@@ -192,10 +272,10 @@ def run_suite(
                 bar.update(len(rows))
         except KeyboardInterrupt:
             stats.interrupted = True
+        except WorkerError as exc:  # rerunning does not help: the worker must be fixed
+            raise WfError(" ".join(str(exc).split())) from None
         except Exception as exc:  # a worker died (killed, out of memory, a crash in C)
             from concurrent.futures.process import BrokenProcessPool
-
-            from wf_mujoco.errors import WfError
 
             what = "a worker process died" if isinstance(exc, BrokenProcessPool) else str(exc)
             raise WfError(
@@ -210,25 +290,25 @@ def run_suite(
 
 
 def _results(
-    spec: SuiteSpec,
+    payload: SuitePayload,
     tasks: list[Task],
     traj_dir: str | None,
     workers: int,
     scheduler: str | None,
     dask_local: int | None,
+    worker_timeout: float = WORKER_TIMEOUT,
 ) -> Iterator[list[dict]]:
     """Rows of each task as it completes, from the chosen backend."""
-    call = (spec.text, spec.source)
     if scheduler or dask_local:
-        yield from _dask(call, tasks, traj_dir, scheduler, dask_local)
+        yield from _dask(payload, tasks, traj_dir, scheduler, dask_local, worker_timeout)
     elif workers <= 1:
         for task in tasks:
-            yield run_task(*call, task, traj_dir)
+            yield run_task(payload, task, traj_dir)
     else:
-        yield from _pool(call, tasks, traj_dir, workers)
+        yield from _pool(payload, tasks, traj_dir, workers)
 
 
-def _pool(call, tasks, traj_dir, workers) -> Iterator[list[dict]]:
+def _pool(payload, tasks, traj_dir, workers) -> Iterator[list[dict]]:
     import multiprocessing
 
     # spawn: MuJoCo's and numpy's thread pools do not survive fork safely.
@@ -236,11 +316,15 @@ def _pool(call, tasks, traj_dir, workers) -> Iterator[list[dict]]:
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     pending: set[Future] = set()
     queue = iter(tasks)
+
+    def submit(task: Task) -> Future:
+        return pool.submit(run_task, payload, task, traj_dir)
+
     try:
-        _fill(pending, queue, lambda t: pool.submit(run_task, *call, t, traj_dir), 2 * workers)
+        _fill(pending, queue, submit, 2 * workers)
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            _fill(pending, queue, lambda t: pool.submit(run_task, *call, t, traj_dir), 2 * workers)
+            _fill(pending, queue, submit, 2 * workers)
             for future in finished:
                 yield future.result()
     finally:
@@ -256,19 +340,42 @@ def _fill(pending: set, queue: Iterator[Task], submit: Callable[[Task], Future],
         pending.add(submit(task))
 
 
-def _dask(call, tasks, traj_dir, scheduler, dask_local) -> Iterator[list[dict]]:
-    from dask.distributed import Client, LocalCluster, as_completed
+def _dask(payload, tasks, traj_dir, scheduler, dask_local, worker_timeout) -> Iterator[list[dict]]:
+    from dask.distributed import Client, LocalCluster
+    from dask.distributed import wait as dask_wait
 
     cluster = None
     if scheduler:
-        client = Client(scheduler)
+        client = Client(scheduler, timeout=worker_timeout)
+        where = f"the scheduler {scheduler}"
     else:
         cluster = LocalCluster(n_workers=int(dask_local), threads_per_worker=1, processes=True)
         client = Client(cluster)
+        where = "the local cluster"
     try:
-        futures = [client.submit(run_task, *call, t, traj_dir, pure=False) for t in tasks]
-        for future in as_completed(futures):
-            yield future.result()
+        check_dask_workers(
+            client, payload.plugins, dict(payload.versions), timeout=worker_timeout, where=where
+        )
+        pending = {client.submit(run_task, payload, t, traj_dir, pure=False) for t in tasks}
+        poll = min(1.0, worker_timeout / 4)
+        last_seen = time.monotonic()  # when a worker was last known to be there
+        while pending:
+            try:
+                done, pending = dask_wait(pending, timeout=poll, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            if done:
+                last_seen = time.monotonic()
+            elif client.nthreads():
+                last_seen = time.monotonic()
+            elif time.monotonic() - last_seen > worker_timeout:
+                # A scheduler keeps tasks of lost workers for new ones, for ever: say so.
+                raise WfError(
+                    f"no Dask worker left on {where} for {worker_timeout:g} s "
+                    f"(worker_timeout), {len(pending)} tasks waiting"
+                )
+            for future in done:
+                yield future.result()
     finally:
         client.close()
         if cluster is not None:

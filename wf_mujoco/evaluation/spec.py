@@ -11,7 +11,11 @@ The format, with every key::
     time_limit = 300.0            # s of wall time per task before it is stopped
     keep_trajectories = "failed"  # none | failed | all: .npz files beside the db
     metrics = ["success", "final_error"]  # optional: the metrics to record (default all)
-    scenarios = ["bug-trap", "open-field"]
+    scenarios = ["bug-trap", "my_field.toml", "/data/yard.toml", "my-room"]
+                                  # each a built-in scenario, a scenario file (a path
+                                  # ending in .toml or holding a "/", relative to this
+                                  # file's directory, or absolute), or the name of a
+                                  # [scenario.NAME] table of this file
     filters = ["auto"]            # names, or "auto": kalman where it applies, else perfect;
                                   # "estimate": kalman where it applies, else ukf
 
@@ -28,6 +32,44 @@ The format, with every key::
     [background]                  # optional mismatch in every cell (KEY = "dist:ε" or value)
     sensor_noise_scale = 1.0
 
+    [scenario.my-room]            # any number: a whole scenario inline, named my-room
+    description = "..."           # the keys of a scenario file (wf_mujoco.scenarios.loader):
+    tags = ["room"]               # description, tags, and the tables below; `name` may be
+                                  # left out (it is the table's name) or must equal it
+    [scenario.my-room.system]     # the model f; other keys are its parameters
+    name = "double-integrator"
+    [scenario.my-room.robot]      # the footprint: shape = "disc" | "rectangle" | ...
+    shape = "disc"
+    radius = 0.3
+    [scenario.my-room.workspace]
+    bounds = [0.0, 0.0, 10.0, 10.0]
+    [[scenario.my-room.obstacles]]  # any number; kind = "box" | "polygon" | "disc"
+    kind = "disc"
+    center = [5.0, 5.0]
+    radius = 1.0
+    [scenario.my-room.start]
+    state = [1.0, 1.0, 0.0, 0.0]
+    [scenario.my-room.goal]
+    center = [9.0, 9.0, 0.0, 0.0]
+    tolerance = [0.5, 0.5, 0.5, 0.5]
+    [scenario.my-room.true_world] # optional: physics_dt, control_period, horizon, and
+    horizon = 30.0                # model (an MJCF path, relative to this file's directory)
+    [scenario.my-room.sensors]    # optional: gps, compass, rangefinders, range_max, ...
+    gps = true
+
+Plugins: a plan's ``name``, a filter, a sweep's ``mismatch`` and a ``[background]`` key may
+each be a reference ``"package.module:attribute"`` or an entry-point name (see
+:mod:`wf_mujoco.registry`); every worker imports it, so it must be importable there too.
+
+Cells are named by their scenario: a built-in one by its name, a file's by the scenario's
+own ``name`` (default: the file stem), an inline one by its table's name; two scenarios
+of a suite with one name are refused, and so is an inline table that is not listed in
+``scenarios`` or is named like a built-in scenario. The suite keeps every scenario's
+whole text (:class:`~wf_mujoco.scenarios.bundle.ScenarioBundle`: the TOML and each file
+it references): the results database stores it, workers get it with their tasks and
+never read a scenario file, and a rerun on a database whose scenario files (or built-in
+scenarios) have changed since is refused, naming the file.
+
 Each cell is (scenario, plan, filter, sweep mismatch, distribution, ε); a sweep skips the
 scenarios whose robot it cannot act on (thrusters on a car, wheels on the lander). Its
 rollout i runs in a world seeded by (suite seed, cell, i), so results do not depend on
@@ -38,11 +80,16 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import json
+import math
+import os
 import zlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from datetime import date, datetime, time
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -59,7 +106,7 @@ from wf_mujoco.assembly import (
 )
 from wf_mujoco.assembly.cells import mismatch_applies
 from wf_mujoco.errors import ConfigError, UnknownNameError
-from wf_mujoco.evaluation.records import METRICS, cell_key
+from wf_mujoco.evaluation.records import METRICS, SuiteScenario, cell_key
 from wf_mujoco.scenarios.toml_tools import (
     TomlSource,
     as_float,
@@ -69,6 +116,10 @@ from wf_mujoco.scenarios.toml_tools import (
     require,
 )
 from wf_mujoco.sim.mismatch import DISTRIBUTIONS, MISMATCH_KINDS, MismatchSpec, mismatch_kind
+
+if TYPE_CHECKING:
+    from wf_mujoco.scenarios import Scenario
+    from wf_mujoco.scenarios.bundle import ScenarioBundle
 
 TOP_KEYS = [
     "name",
@@ -85,6 +136,7 @@ TOP_KEYS = [
     "plans",
     "sweeps",
     "background",
+    "scenario",
 ]
 KEEP = ("none", "failed", "all")
 
@@ -163,11 +215,34 @@ class SuiteSpec:
     background: dict[str, Any]
     description: str = ""
     metrics: tuple[str, ...] = METRICS
+    sources: tuple[SuiteScenario, ...] = ()
+    _loaded: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def hash(self) -> str:
-        """SHA-256 of the spec text: a different text is a different suite."""
+        """SHA-256 of the spec text: a different text is a different suite (the scenarios'
+        own texts are compared one by one, by their bundles' digests)."""
         return hashlib.sha256(self.text.encode()).hexdigest()
+
+    @property
+    def bundles(self) -> dict[str, ScenarioBundle]:
+        """Cell scenario name → its bundle (the whole text; no file is read again)."""
+        return {s.name: s.bundle for s in self.sources}
+
+    def scenario(self, name: str) -> Scenario:
+        """The scenario of the cells named ``name``, from its bundle (loaded once)."""
+        if name not in self._loaded:
+            source = next((s for s in self.sources if s.name == name), None)
+            if source is None:
+                if self.sources or name not in self.scenarios:
+                    raise ConfigError(
+                        f"suite {self.name!r} has no scenario {name!r}; its scenarios: "
+                        f"{', '.join(self.scenarios)}"
+                    )
+                self._loaded[name] = scenario_lib.load(name)  # a spec built without sources
+            else:
+                self._loaded[name] = source.bundle.load()
+        return self._loaded[name]
 
     def cells(self) -> list[Cell]:
         """Every cell, in a fixed order; a sweep skips the systems it cannot act on."""
@@ -180,7 +255,7 @@ class SuiteSpec:
         for sc_name, plan, filt, sweep in itertools.product(
             self.scenarios, self.plans, self.filters, sweeps
         ):
-            system = scenario_lib.load(sc_name).system
+            system = self.scenario(sc_name).system
             filt_name = resolve_filter(filt, system)
             if not mismatch_applies(sweep.mismatch, system):
                 continue
@@ -213,9 +288,23 @@ class SuiteSpec:
 
 
 def load_suite_text(
-    text: str, *, origin: str = "<string>", default_name: str = "suite"
+    text: str,
+    *,
+    origin: str = "<string>",
+    default_name: str = "suite",
+    base_dir: str | os.PathLike[str] | None = None,
+    bundles: Mapping[str, ScenarioBundle] | None = None,
 ) -> SuiteSpec:
-    """Parse and validate a suite from TOML text; errors name ``origin``, the line, the key."""
+    """Parse and validate a suite from TOML text; errors name ``origin``, the line, the key.
+
+    Args:
+        text, origin: the TOML and where it comes from (for messages).
+        default_name: the suite's name if it has no ``name`` key.
+        base_dir: the directory relative scenario paths (and the model files of inline
+            scenarios) are resolved against; the current directory by default.
+        bundles: each ``scenarios`` entry → its bundle (:attr:`SuiteSpec.sources`): the
+            scenarios are taken from them and no file is read (workers, stored suites).
+    """
     src = TomlSource(text, origin)
     doc = src.parse()
     check_keys(doc, TOP_KEYS, src, None)
@@ -234,13 +323,7 @@ def load_suite_text(
     for m in metrics:
         if m not in METRICS:
             raise src.error("metrics", f"unknown metric {m!r}; known metrics: {', '.join(METRICS)}")
-    names = _str_list(require(doc, "scenarios", src, None), src, "scenarios")
-    known = scenario_lib.names()
-    for i, n in enumerate(names):
-        if n not in known:
-            raise UnknownNameError(
-                "scenario", n, known, source=src.where("scenarios"), key=f"scenarios.{i}"
-            )
+    sources, loaded = _scenario_sources(doc, src, base_dir, bundles)
     filters = tuple(_str_list(doc.get("filters", ["auto"]), src, "filters"))
     for f in filters:
         if f in PSEUDO_FILTERS:
@@ -275,13 +358,15 @@ def load_suite_text(
         batch=batch,
         time_limit=time_limit,
         keep_trajectories=keep,
-        scenarios=tuple(names),
+        scenarios=tuple(s.name for s in sources),
         plans=plans,
         filters=filters,
         sweeps=sweeps,
         background=dict(background),
         description=as_str(doc.get("description", ""), src, "description"),
         metrics=metrics,
+        sources=sources,
+        _loaded=loaded,
     )
     _check_combinations(spec, src)
     return spec
@@ -290,7 +375,7 @@ def load_suite_text(
 def _check_combinations(spec: SuiteSpec, src: TomlSource) -> None:
     """Every (scenario, plan, filter) must be buildable: say which is not, and why."""
     for sc_name in spec.scenarios:
-        system = scenario_lib.load(sc_name).system
+        system = spec.scenario(sc_name).system
         for i, plan in enumerate(spec.plans):
             try:
                 check_plan(plan.name, system, plan.params)
@@ -301,6 +386,186 @@ def _check_combinations(spec: SuiteSpec, src: TomlSource) -> None:
                 check_filter(resolve_filter(f, system), system)
             except ConfigError as exc:
                 raise src.error("filters", f"scenario {sc_name!r}: {exc.detail}") from None
+
+
+def is_scenario_path(ref: str) -> bool:
+    """Whether a ``scenarios`` entry names a file (ends in ``.toml`` or holds a separator)."""
+    return ref.endswith(".toml") or "/" in ref or os.sep in ref
+
+
+def _scenario_sources(
+    doc: dict,
+    src: TomlSource,
+    base_dir: str | os.PathLike[str] | None,
+    bundles: Mapping[str, ScenarioBundle] | None,
+) -> tuple[tuple[SuiteScenario, ...], dict[str, Scenario]]:
+    """Each ``scenarios`` entry as a bundle with its cell name, and the loaded scenarios."""
+    refs = _str_list(require(doc, "scenarios", src, None), src, "scenarios")
+    inline = as_table(doc.get("scenario", {}), src, "scenario")
+    known = scenario_lib.names()
+    for key, table in inline.items():
+        as_table(table, src, f"scenario.{key}")
+        if key not in refs:
+            raise src.error(
+                f"scenario.{key}",
+                f"inline scenario {key!r} is not listed in scenarios; add it there or "
+                "remove the table",
+            )
+        if key in known:
+            raise src.error(
+                f"scenario.{key}",
+                f"inline scenario {key!r} has the name of a built-in scenario; give the "
+                "table another name",
+            )
+    sources: list[SuiteScenario] = []
+    loaded: dict[str, Scenario] = {}
+    ref_of: dict[str, str] = {}
+    for i, ref in enumerate(refs):
+        if ref in inline:
+            kind = "inline"
+        elif is_scenario_path(ref):
+            kind = "file"
+        else:
+            kind = "built-in"
+            if ref not in known:
+                raise UnknownNameError(
+                    "scenario", ref, known, source=src.where("scenarios"), key=f"scenarios.{i}"
+                )
+        if ref in ref_of:
+            raise src.error(
+                "scenarios", f"scenario {ref!r} is listed twice; list each scenario once"
+            )
+        if bundles is not None:
+            if ref not in bundles:
+                raise src.error(
+                    "scenarios",
+                    f"no stored text of scenario {ref!r}: the suite was shipped without it; "
+                    "load the suite from its file or its results database",
+                )
+            bundle = bundles[ref]
+        else:
+            bundle = _bundle(ref, kind, inline, src, base_dir)
+        scenario = _load_bundle(bundle, ref, kind, src)
+        name = ref if kind != "file" else scenario.name
+        if "|" in name:
+            raise src.error(
+                "scenarios",
+                f"scenario name {name!r} holds '|', which separates a cell's fields; rename it",
+            )
+        if name in ref_of:
+            raise src.error(
+                "scenarios",
+                f"scenarios {ref_of[name]!r} and {ref!r} are both named {name!r}, and cells are "
+                "named by their scenario: give one of them another name (its 'name' key)",
+            )
+        ref_of[name] = ref
+        sources.append(SuiteScenario(ref, name, kind, bundle))
+        loaded[name] = scenario
+    return tuple(sources), loaded
+
+
+def _bundle(
+    ref: str,
+    kind: str,
+    inline: Mapping[str, Any],
+    src: TomlSource,
+    base_dir: str | os.PathLike[str] | None,
+) -> ScenarioBundle:
+    """The bundle of one ``scenarios`` entry, read from the package, a file or the spec."""
+    from wf_mujoco.scenarios.bundle import bundle_builtin, bundle_file, bundle_text
+
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    if kind == "built-in":
+        return bundle_builtin(ref)
+    if kind == "file":
+        path = Path(ref).expanduser()
+        path = (path if path.is_absolute() else base / path).resolve()
+        if not path.is_file():
+            raise src.error(
+                "scenarios",
+                f"no scenario file {str(path)!r} (scenarios entry {ref!r}); give a path "
+                f"relative to the spec's directory ({base}) or an absolute one",
+            )
+        return bundle_file(path)
+    table = dict(inline[ref])
+    if table.get("name", ref) != ref:
+        raise src.error(
+            f"scenario.{ref}.name",
+            f"an inline scenario is named by its table: leave 'name' out or make it {ref!r}",
+        )
+    table["name"] = ref
+    try:
+        origin = f"{src.origin} [scenario.{ref}]"
+        return bundle_text(_toml_text(table), origin=origin, base_dir=base)
+    except ConfigError as exc:
+        raise _inline_error(exc, ref, src) from None
+
+
+def _load_bundle(bundle: ScenarioBundle, ref: str, kind: str, src: TomlSource) -> Scenario:
+    """The bundle's scenario; an inline scenario's error is located in the spec's text."""
+    try:
+        return bundle.load()
+    except ConfigError as exc:
+        if kind == "inline":
+            raise _inline_error(exc, ref, src) from None
+        raise
+
+
+def _inline_error(exc: ConfigError, ref: str, src: TomlSource) -> ConfigError:
+    key = f"scenario.{ref}" + (f".{exc.key}" if exc.key else "")
+    return ConfigError(exc.detail, source=src.where(key), key=key)
+
+
+_BARE_KEY = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
+
+
+def _toml_key(key: str) -> str:
+    return key if key and set(key) <= _BARE_KEY else json.dumps(key, ensure_ascii=False)
+
+
+def _toml_value(value: Any) -> str:
+    """One TOML value, inline (tables as ``{...}``)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        return repr(value)  # 'inf', '-inf', '1e-05', '0.5': all TOML floats
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # JSON's escapes are TOML's
+    if isinstance(value, datetime | date | time):
+        return value.isoformat()
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        items = ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items())
+        return "{" + items + "}"
+    raise TypeError(f"{type(value).__name__} is not a TOML value")
+
+
+def _toml_text(table: Mapping[str, Any], prefix: str = "") -> str:
+    """TOML text of a parsed table: ``tomllib.loads(_toml_text(t)) == t`` (how an inline
+    scenario becomes the text of a scenario file)."""
+    lines, later = [], []
+
+    def is_tables(v: Any) -> bool:
+        return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
+    for key, value in table.items():
+        if isinstance(value, dict) or is_tables(value):
+            later.append((key, value))
+        else:
+            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
+    for key, value in later:
+        path = f"{prefix}{_toml_key(key)}"
+        if isinstance(value, dict):
+            lines += ["", f"[{path}]", _toml_text(value, f"{path}.")]
+        else:
+            for item in value:
+                lines += ["", f"[[{path}]]", _toml_text(item, f"{path}.")]
+    return "\n".join(line for line in lines).strip("\n") + ("\n" if not prefix else "")
 
 
 def _plans(doc: dict, src: TomlSource) -> tuple[PlanEntry, ...]:
@@ -426,6 +691,9 @@ def suite_text(name_or_path: str | Path) -> tuple[str, str, str]:
 
 
 def load_suite(name_or_path: str | Path) -> SuiteSpec:
-    """Load a built-in suite by name, or a suite file by path."""
+    """Load a built-in suite by name, or a suite file by path (its scenario paths are
+    relative to its directory)."""
     text, origin, default = suite_text(name_or_path)
-    return load_suite_text(text, origin=origin, default_name=default)
+    is_file = isinstance(name_or_path, Path) or is_scenario_path(str(name_or_path))
+    base = Path(origin).resolve().parent if is_file else None
+    return load_suite_text(text, origin=origin, default_name=default, base_dir=base)

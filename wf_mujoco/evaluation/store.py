@@ -6,10 +6,19 @@ every committed rollout in place and nothing half written. A rollout stored twic
 after a crash) keeps its first row. Rows follow :data:`~.records.ROW_KEYS`::
 
     with ResultStore("results.db") as store:
-        store.open_suite(spec.name, spec.text, spec.hash, expected_total=spec.total)
+        store.open_suite(
+            spec.name, spec.text, spec.hash, expected_total=spec.total, scenarios=spec.sources
+        )
         skip = store.done()  # (cell, index) of the rollouts already run
         store.write(rows)  # the rows of one finished task, in one transaction
         store.export_csv("results.csv")
+        spec = store.suite_spec()  # the suite again, from the file alone
+
+Besides the suite (table ``suite``) and the rows (``rollouts``), the table ``scenarios``
+holds each scenario of the suite whole (:class:`~wf_mujoco.scenarios.bundle.ScenarioBundle`
+JSON: its TOML and every file it references), so a report or a worker never needs the
+scenario files, and a resumed run whose scenario changed is refused. A file written
+before that table existed gets it when opened; its suites named built-in scenarios only.
 """
 
 from __future__ import annotations
@@ -27,13 +36,26 @@ from contextlib import contextmanager
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from wf_mujoco.errors import ConfigError, unknown_keys
-from wf_mujoco.evaluation.records import CELL_KEYS, METRICS, ROW_KEYS, STATUSES
+from wf_mujoco.evaluation.records import (
+    CELL_KEYS,
+    METRICS,
+    ROW_KEYS,
+    SCENARIO_KINDS,
+    STATUSES,
+    SuiteScenario,
+)
+
+if TYPE_CHECKING:
+    from wf_mujoco.evaluation.spec import SuiteSpec
+    from wf_mujoco.scenarios.bundle import ScenarioBundle
 
 SCHEMA_VERSION = 1
-"""Written to ``PRAGMA user_version``; a file with tables but another version is refused."""
+"""Written to ``PRAGMA user_version``; a file with tables but another version is refused.
+(The ``scenarios`` table was added without a new version: a file lacking it gets it, and
+older wf_mujoco versions read the file as before, ignoring it.)"""
 
 BUSY_TIMEOUT = 30.0
 """s a writer waits for another process's transaction before giving up."""
@@ -81,6 +103,18 @@ CREATE TABLE rollouts (
 PRAGMA user_version = {SCHEMA_VERSION};
 """
 
+_SCENARIOS_SCHEMA = f"""
+CREATE TABLE scenarios (
+    position INTEGER NOT NULL,
+    ref TEXT PRIMARY KEY,
+    name TEXT NOT NULL UNIQUE,
+    kind TEXT NOT NULL CHECK (kind IN ({", ".join(repr(k) for k in SCENARIO_KINDS)})),
+    origin TEXT NOT NULL,
+    digest TEXT NOT NULL,
+    bundle TEXT NOT NULL
+)
+"""
+
 
 def package_versions() -> dict[str, str | None]:
     """Installed versions of wf_mujoco and its numerical dependencies (None if missing)."""
@@ -101,6 +135,16 @@ def machine_info() -> dict[str, Any]:
         "cpu_count": os.cpu_count(),
         "hostname": socket.gethostname(),
     }
+
+
+def _what_changed(held: ScenarioBundle, now: ScenarioBundle) -> str:
+    """Which part of a scenario differs: its text, or a file it references (by name)."""
+    if held.text != now.text:
+        return "changed"
+    for name in sorted(set(held.files) | set(now.files)):
+        if held.files.get(name) != now.files.get(name):
+            return f"changed (its file {name!r})"
+    return "changed"
 
 
 def _json_default(value: Any) -> Any:
@@ -157,11 +201,14 @@ class ResultStore:
                 for statement in _SCHEMA.split(";"):
                     if statement.strip():
                         conn.execute(statement)
+                conn.execute(_SCENARIOS_SCHEMA)
             elif version != SCHEMA_VERSION or not {"suite", "rollouts"} <= tables:
                 raise ConfigError(
                     f"{self.path} is not a results database (an SQLite file with tables "
                     f"{', '.join(sorted(tables))}): pass another --db file"
                 )
+            elif "scenarios" not in tables:  # written before scenarios were stored
+                conn.execute(_SCENARIOS_SCHEMA)
 
     @contextmanager
     def _immediate(self) -> Iterator[None]:
@@ -189,13 +236,24 @@ class ResultStore:
 
     # -- the suite ------------------------------------------------------------------------
 
-    def open_suite(self, name: str, spec_text: str, spec_hash: str, *, expected_total: int) -> None:
+    def open_suite(
+        self,
+        name: str,
+        spec_text: str,
+        spec_hash: str,
+        *,
+        expected_total: int,
+        scenarios: Iterable[SuiteScenario] = (),
+    ) -> None:
         """Record the suite in an empty store, or accept (resume) one with the same spec_hash.
 
         ``expected_total`` is the number of rollouts the suite will run, for :meth:`status`.
-        A store already holding another spec raises ConfigError.
+        ``scenarios`` (:attr:`SuiteSpec.sources`) are stored whole; on resume each must
+        have the digest stored. A store already holding another spec, or a scenario that
+        changed since, raises ConfigError naming it.
         """
         expected_total = operator.index(expected_total)
+        scenarios = list(scenarios)
         with self._immediate():
             held = self._conn.execute("SELECT name, spec_hash FROM suite").fetchone()
             if held is None:
@@ -219,6 +277,39 @@ class ResultStore:
                 )
             else:
                 self._conn.execute("UPDATE suite SET expected_total = ?", (expected_total,))
+            self._check_scenarios(scenarios)
+
+    def _check_scenarios(self, scenarios: list[SuiteScenario]) -> None:
+        """Store the scenarios not stored yet; refuse one whose text differs from the stored."""
+        stored = {s.ref: s for s in self.scenario_sources()}
+        for position, source in enumerate(scenarios):
+            held = stored.get(source.ref)
+            if held is None:
+                bundle = source.bundle
+                self._conn.execute(
+                    "INSERT INTO scenarios (position, ref, name, kind, origin, digest, bundle)"
+                    " VALUES (?, ?, ?, ?, ?, ?, ?)",
+                    (
+                        position,
+                        source.ref,
+                        source.name,
+                        source.kind,
+                        bundle.origin,
+                        bundle.digest,
+                        bundle.to_json(),
+                    ),
+                )
+            elif held.bundle.digest != source.bundle.digest or held.name != source.name:
+                fix = (
+                    "run it with the wf_mujoco it started with"
+                    if source.kind == "built-in"
+                    else "restore it"
+                )
+                raise ConfigError(
+                    f"{self.path}: {source.describe()} {_what_changed(held.bundle, source.bundle)}"
+                    f" since this run started; {fix}, or use another --db file for the new "
+                    "scenario"
+                )
 
     def suite_info(self) -> dict[str, Any]:
         """The recorded suite: name, spec_text, spec_hash, versions, machine, created."""
@@ -238,6 +329,37 @@ class ResultStore:
             "created": created,
             "expected_total": expected_total,
         }
+
+    def scenario_sources(self) -> list[SuiteScenario]:
+        """The stored scenarios of the suite, in the spec's order (none in an older file)."""
+        from wf_mujoco.scenarios.bundle import ScenarioBundle
+
+        return [
+            SuiteScenario(ref, name, kind, ScenarioBundle.from_json(bundle))
+            for ref, name, kind, bundle in self._conn.execute(
+                "SELECT ref, name, kind, bundle FROM scenarios ORDER BY position"
+            )
+        ]
+
+    def scenario_bundles(self) -> dict[str, ScenarioBundle]:
+        """Cell scenario name (the rows' ``scenario``) → its stored bundle; load one with
+        ``bundle.load()``, which reads no file. Empty for a file written before scenarios
+        were stored (its scenarios are built-in: ``wf_mujoco.scenarios.load(name)``)."""
+        return {s.name: s.bundle for s in self.scenario_sources()}
+
+    def suite_spec(self) -> SuiteSpec:
+        """The stored suite, parsed again from the stored spec and scenario texts alone:
+        it holds even where the scenario files are gone (``spec.scenario(name)``)."""
+        from wf_mujoco.evaluation.spec import load_suite_text
+
+        info = self.suite_info()
+        sources = self.scenario_sources()
+        return load_suite_text(
+            info["spec_text"],
+            origin=f"{info['name']} (stored in {self.path.name})",
+            default_name=info["name"],
+            bundles={s.ref: s.bundle for s in sources} if sources else None,
+        )
 
     # -- rollouts -------------------------------------------------------------------------
 

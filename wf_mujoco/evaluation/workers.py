@@ -196,8 +196,9 @@ def check_dask_workers(
     timeout: float,
     where: str,
 ) -> None:
-    """WfError (one line naming the worker) unless a worker is there within ``timeout`` s
-    and every worker imports wf_mujoco and the plugins, with the same ``versions``."""
+    """WorkerError (one line naming the worker) unless every worker imports wf_mujoco and
+    the plugins and has the same ``versions``; WfError if no worker is there within
+    ``timeout`` s."""
     try:
         client.wait_for_workers(1, timeout=timeout)
     except TimeoutError:
@@ -209,12 +210,12 @@ def check_dask_workers(
     for address, reply in sorted(replies.items()):
         if isinstance(reply, BaseException):
             detail = " ".join(f"{type(reply).__name__}: {reply}".split())
-            raise WfError(
+            raise WorkerError(
                 f"worker {address} cannot import wf_mujoco ({detail}); install it, the same "
                 "version as here, on every worker"
             )
         if reply["problem"]:
-            raise WfError(f"worker {address} {reply['problem']}")
+            raise WorkerError(f"worker {address} {reply['problem']}")
         problem = version_difference(reply["versions"], versions)
         if problem:
-            raise WfError(f"worker {address} {problem}")
+            raise WorkerError(f"worker {address} {problem}")

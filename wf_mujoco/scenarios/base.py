@@ -230,8 +230,8 @@ class Scenario:
         start: initial state x_I, shape (n,).
         goal: the goal region X_G.
         true_world: MuJoCo settings.
-        sensors: the robot's sensors (a ``wf_mujoco.scenarios.sensors.SensorSuite``), or None for the
-            true world's defaults.
+        sensors: the robot's sensors (a :class:`~wf_mujoco.scenarios.sensors.SensorSuite`),
+            or None for the true world's defaults.
         description: one paragraph for people.
         tags: labels such as "smoke" or "reversing".
         source: where the scenario was loaded from.
