@@ -15,15 +15,18 @@ loads without the disk.
 
 from __future__ import annotations
 
+import functools
 from importlib.resources import files
 from pathlib import Path
 
 from wf_mujoco.errors import ConfigError, UnknownNameError
+from wf_mujoco.registry import Registry
 from wf_mujoco.scenarios.base import AdapterSpec, MjcfSource, Scenario, TrueWorldSettings
 from wf_mujoco.scenarios.bundle import ScenarioBundle, bundle_builtin, bundle_file, bundle_text
 from wf_mujoco.scenarios.loader import load_file, load_text
 
 __all__ = [
+    "SCENARIOS",
     "AdapterSpec",
     "MjcfSource",
     "Scenario",
@@ -43,9 +46,31 @@ def _library():
     return files("wf_mujoco.scenarios").joinpath("library")
 
 
+def _load_builtin(name: str) -> Scenario:
+    library = _library()
+    return load_text(
+        library.joinpath(f"{name}.toml").read_text(encoding="utf-8"),
+        origin=f"{name}.toml",
+        default_name=name,
+        base_dir=library if isinstance(library, Path) else None,
+    )
+
+
+def _register_library() -> None:
+    for p in sorted(_library().iterdir(), key=lambda p: p.name):
+        if p.name.endswith(".toml"):
+            name = p.name[:-5]
+            SCENARIOS.register(name, functools.partial(_load_builtin, name))
+
+
+SCENARIOS = Registry("scenario", builtins=_register_library)
+"""The built-in scenario library by name (each entry loads its file); scenario files of
+your own are loaded by path."""
+
+
 def names(tag: str | None = None) -> list[str]:
     """Names of the built-in scenarios (optionally only those with ``tag``), sorted."""
-    found = sorted(p.name[:-5] for p in _library().iterdir() if p.name.endswith(".toml"))
+    found = SCENARIOS.names(plugins=False)
     if tag is None:
         return found
     return [n for n in found if tag in load(n).tags]
@@ -67,13 +92,6 @@ def load(name_or_path: str | Path) -> Scenario:
                 source=str(path),
             )
         return load_file(path)
-    entry = _library().joinpath(f"{text}.toml")
-    if not entry.is_file():
+    if text not in names():
         raise UnknownNameError("scenario", text, names())
-    library = _library()
-    return load_text(
-        entry.read_text(encoding="utf-8"),
-        origin=f"{text}.toml",
-        default_name=text,
-        base_dir=library if isinstance(library, Path) else None,
-    )
+    return SCENARIOS.get(text).factory()
