@@ -11,6 +11,7 @@ import pytest
 @pytest.mark.parametrize(
     "module",
     [
+        "wf_mujoco.assembly",
         "wf_mujoco.sim",
         "wf_mujoco.scenarios",
         "wf_mujoco.sim.robots",
