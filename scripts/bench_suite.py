@@ -58,11 +58,10 @@ import sys
 import tempfile
 import time
 from collections.abc import Sequence
-from functools import cache
 from pathlib import Path
 from typing import Any
 
-from wf_mujoco import scenarios
+from wf_mujoco.assembly import cells as cells_module
 from wf_mujoco.assembly import make_filter, make_plan
 from wf_mujoco.evaluation import runner
 from wf_mujoco.evaluation.reporting import report_suite
@@ -81,10 +80,15 @@ LABELS = {
 }
 
 
-@cache
-def substeps_of(scenario: str) -> int:
-    """Physics steps per control period of a scenario's true world."""
-    return build_world_model(scenarios.load(scenario)).substeps
+_SUBSTEPS: dict[tuple[str, str], int] = {}
+
+
+def substeps_of(spec: SuiteSpec, scenario: str) -> int:
+    """Physics steps per control period of a suite scenario's true world."""
+    key = (spec.hash, scenario)
+    if key not in _SUBSTEPS:
+        _SUBSTEPS[key] = build_world_model(spec.scenario(scenario)).substeps
+    return _SUBSTEPS[key]
 
 
 def plan_key(cell) -> tuple[str, str, str]:
@@ -97,14 +101,14 @@ def warm_up(spec: SuiteSpec) -> None:
     import tqdm  # noqa: F401  (run_suite imports it lazily)
 
     for cell in spec.cells():
-        substeps_of(cell.scenario)
+        substeps_of(spec, cell.scenario)
     seen = set()
     for cell in spec.cells():
         if plan_key(cell) not in seen:
             seen.add(plan_key(cell))
-            make_plan(cell.plan_entry.name, scenarios.load(cell.scenario), **cell.plan_entry.params)
+            make_plan(cell.plan_entry.name, spec.scenario(cell.scenario), **cell.plan_entry.params)
     runner._spec.cache_clear()
-    runner._plan.cache_clear()
+    cells_module._plans.clear()
 
 
 def figures(wall: float, rollouts: int, physics_steps: int) -> dict[str, Any]:
@@ -126,7 +130,7 @@ def bench_baseline(spec: SuiteSpec) -> tuple[dict[str, Any], list[str]]:
     statuses: set[str] = set()
     for task in plan_tasks(spec, set()):
         cell = cells[task.cell]
-        sc = scenarios.load(cell.scenario)
+        sc = spec.scenario(cell.scenario)
         key = plan_key(cell)
         if key not in plans:
             plans[key] = make_plan(cell.plan_entry.name, sc, **cell.plan_entry.params)
@@ -140,7 +144,7 @@ def bench_baseline(spec: SuiteSpec) -> tuple[dict[str, Any], list[str]]:
             wall_limit=spec.time_limit,
         )
         rollouts += len(results)
-        steps += sum(r.steps for r in results) * substeps_of(cell.scenario)
+        steps += sum(r.steps for r in results) * substeps_of(spec, cell.scenario)
         statuses.update(r.status for r in results)
     wall = time.perf_counter() - t0
     return figures(wall, rollouts, steps), sorted(statuses)
@@ -155,7 +159,7 @@ def bench_runner(spec: SuiteSpec, db: Path, **backend: Any) -> tuple[dict[str, A
         raise RuntimeError(f"{db.name}: wrote {stats.written} of {spec.total} rollouts")
     with ResultStore(db) as store:
         rows = store.rows()
-    steps = sum(r["steps"] * substeps_of(r["scenario"]) for r in rows)
+    steps = sum(r["steps"] * substeps_of(spec, r["scenario"]) for r in rows)
     out = figures(wall, len(rows), steps)
     out |= {
         "run_suite_s": stats.seconds,
@@ -200,7 +204,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "batch": spec.batch,
         "horizon_s": spec.horizon,
         "keep_trajectories": spec.keep_trajectories,
-        "substeps": {name: substeps_of(name) for name in spec.scenarios},
+        "substeps": {name: substeps_of(spec, name) for name in spec.scenarios},
         "cpus": os.cpu_count(),
     }
     warm_up(spec)

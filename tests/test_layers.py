@@ -56,7 +56,7 @@ def _part(module: str) -> str:
 def _imports(path: Path) -> list[tuple[int, str]]:
     """``(line, module)`` of every wf_mujoco import in ``path``, relative ones resolved."""
     rel = path.relative_to(ROOT.parent).with_suffix("")
-    package = list(rel.parts[:-1]) if rel.name != "__init__" else list(rel.parts[:-1])
+    package = list(rel.parts[:-1])  # a module's package, or the package of an __init__
     found = []
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.ImportFrom):

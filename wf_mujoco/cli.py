@@ -131,6 +131,13 @@ def _parser() -> argparse.ArgumentParser:
     where.add_argument("--scheduler", help="address of a Dask scheduler, e.g. tcp://host:8786")
     where.add_argument("--dask-local", type=int, metavar="N", help="start a local Dask cluster")
     srun.add_argument("--no-progress", action="store_true")
+    srun.add_argument(
+        "--worker-timeout",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="Dask: stop after S seconds without a worker (default: 60)",
+    )
     sstat = suite.add_parser("status", help="how many rollouts are done, failed, left")
     sstat.add_argument("db")
     sstat.add_argument("--json", action="store_true")
@@ -333,6 +340,7 @@ def _suite_run(args: argparse.Namespace) -> None:
         scheduler=args.scheduler,
         dask_local=args.dask_local,
         progress=not args.no_progress,
+        worker_timeout=args.worker_timeout,
     )
     share = stats.storage_seconds / stats.seconds if stats.seconds else 0.0
     print(

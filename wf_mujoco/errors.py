@@ -54,6 +54,10 @@ class UnknownNameError(ConfigError):
         )
 
 
+class PluginImportError(ConfigError):
+    """A plugin (a ``module:attr`` reference or an entry point) cannot be imported or loaded."""
+
+
 class InvalidStateError(WfError, ValueError):
     """A state or action array has the wrong shape, or holds NaN or infinite values."""
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from typing import Any
 
-from wf_mujoco.errors import ConfigError, UnknownNameError
+from wf_mujoco.errors import ConfigError, PluginImportError, UnknownNameError
 
 __all__ = [
     "REQUIRED",
@@ -63,23 +63,26 @@ def is_reference(name: object) -> bool:
 def resolve_reference(ref: str, kind: str = "plugin") -> Any:
     """Import ``"package.module:attribute"`` and return the attribute.
 
-    Raises ConfigError (one line) when the module cannot be imported or lacks the attribute.
+    Raises PluginImportError (a ConfigError, one line) when the module cannot be imported
+    or lacks the attribute.
     """
     module_name, attr = ref.split(":")
     try:
         obj: Any = importlib.import_module(module_name)
     except ImportError as exc:
-        raise ConfigError(
+        raise PluginImportError(
             f"{kind} {ref!r}: cannot import module {module_name!r} ({exc}); install the "
             "package that provides it or put its directory on PYTHONPATH"
         ) from None
     except Exception as exc:  # the plugin's own module failed while importing
-        raise ConfigError(
+        raise PluginImportError(
             f"{kind} {ref!r}: importing {module_name!r} raised {type(exc).__name__}: {exc}"
         ) from None
     for part in attr.split("."):
         if not hasattr(obj, part):
-            raise ConfigError(f"{kind} {ref!r}: module {module_name!r} has no attribute {attr!r}")
+            raise PluginImportError(
+                f"{kind} {ref!r}: module {module_name!r} has no attribute {attr!r}"
+            )
         obj = getattr(obj, part)
     return obj
 
@@ -392,7 +395,7 @@ class Registry:
             try:
                 obj = point.load()
             except Exception as exc:
-                raise ConfigError(
+                raise PluginImportError(
                     f"{self.kind} {name!r} (entry point {point.value!r} in {self.group}): "
                     f"loading it raised {type(exc).__name__}: {exc}"
                 ) from None

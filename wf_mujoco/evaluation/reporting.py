@@ -11,7 +11,6 @@ import math
 from pathlib import Path
 
 from wf_mujoco.evaluation.report import write_ompl_benchmark_log, write_report
-from wf_mujoco.evaluation.spec import load_suite_text
 from wf_mujoco.evaluation.store import ResultStore
 
 
@@ -54,7 +53,7 @@ def report_suite(
     from wf_mujoco.evaluation.resim import resimulate
 
     info = store.suite_info()
-    spec = load_suite_text(info["spec_text"], origin=f"{info['name']} (stored)")
+    spec = store.suite_spec()  # from the database alone: scenario files may be gone
     rows = store.rows()
     out = Path(out)
     links: dict[str, str] = {}

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-from wf_mujoco import scenarios
 from wf_mujoco.assembly import RolloutRun, planned_path
 from wf_mujoco.evaluation.metrics import rollout_metrics
 from wf_mujoco.evaluation.spec import SuiteSpec
@@ -21,7 +20,7 @@ def resimulate(spec: SuiteSpec, row: dict) -> tuple[RolloutRun, bool]:
     from wf_mujoco.sim.world import TrueWorld
 
     cell = next(c for c in spec.cells() if c.key == row["cell"])
-    sc = scenarios.load(cell.scenario)
+    sc = spec.scenario(cell.scenario)
     plan = make_plan(cell.plan_entry.name, sc, **cell.plan_entry.params)
     world = TrueWorld(sc, mismatch=cell.spec, seed=row["seed"])
     rollout = execute(world, plan, make_filter(cell.filter, world), horizon=spec.horizon)

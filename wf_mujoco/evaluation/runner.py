@@ -359,23 +359,35 @@ def _dask(payload, tasks, traj_dir, scheduler, dask_local, worker_timeout) -> It
         pending = {client.submit(run_task, payload, t, traj_dir, pure=False) for t in tasks}
         poll = min(1.0, worker_timeout / 4)
         last_seen = time.monotonic()  # when a worker was last known to be there
+
+        def check_alive() -> None:
+            nonlocal last_seen
+            if client.nthreads():
+                last_seen = time.monotonic()
+            elif time.monotonic() - last_seen > worker_timeout:
+                # A scheduler keeps the tasks of lost workers for new ones, for ever.
+                raise WfError(
+                    f"no Dask worker left on {where} for {worker_timeout:g} s "
+                    f"(worker_timeout), {len(pending)} tasks waiting"
+                )
+
         while pending:
             try:
                 done, pending = dask_wait(pending, timeout=poll, return_when="FIRST_COMPLETED")
             except TimeoutError:
                 done = set()
-            if done:
-                last_seen = time.monotonic()
-            elif client.nthreads():
-                last_seen = time.monotonic()
-            elif time.monotonic() - last_seen > worker_timeout:
-                # A scheduler keeps tasks of lost workers for new ones, for ever: say so.
-                raise WfError(
-                    f"no Dask worker left on {where} for {worker_timeout:g} s "
-                    f"(worker_timeout), {len(pending)} tasks waiting"
-                )
+                check_alive()
             for future in done:
-                yield future.result()
+                while True:
+                    # A finished task's rows live on its worker until fetched: if the
+                    # worker vanishes first, the task is run again, so wait as above.
+                    try:
+                        rows = future.result(timeout=poll)
+                        break
+                    except TimeoutError:
+                        check_alive()
+                last_seen = time.monotonic()
+                yield rows
     finally:
         client.close()
         if cluster is not None:

@@ -52,8 +52,9 @@ The format, with every key::
     [scenario.my-room.goal]
     center = [9.0, 9.0, 0.0, 0.0]
     tolerance = [0.5, 0.5, 0.5, 0.5]
-    [scenario.my-room.true_world] # optional: physics_dt, control_period, horizon, and
-    horizon = 30.0                # model (an MJCF path, relative to this file's directory)
+    [scenario.my-room.true_world] # optional: physics_dt, control_period, horizon, model
+    horizon = 30.0                # (an MJCF file inside this file's directory, relative
+    model = "room_puck.xml"       # to it) and [scenario.my-room.true_world.adapter]
     [scenario.my-room.sensors]    # optional: gps, compass, rangefinders, range_max, ...
     gps = true
 
@@ -66,9 +67,11 @@ own ``name`` (default: the file stem), an inline one by its table's name; two sc
 of a suite with one name are refused, and so is an inline table that is not listed in
 ``scenarios`` or is named like a built-in scenario. The suite keeps every scenario's
 whole text (:class:`~wf_mujoco.scenarios.bundle.ScenarioBundle`: the TOML and each file
-it references): the results database stores it, workers get it with their tasks and
-never read a scenario file, and a rerun on a database whose scenario files (or built-in
-scenarios) have changed since is refused, naming the file.
+it references, its MJCF, includes and assets): the results database stores it, workers
+get it with their tasks and never read a scenario file, and a rerun on a database whose
+scenario files (or built-in scenarios, from another wf_mujoco) have changed since is
+refused, naming the file. :func:`load_suite_text` with ``bundles`` parses a suite from
+those texts alone.
 
 Each cell is (scenario, plan, filter, sweep mismatch, distribution, ε); a sweep skips the
 scenarios whose robot it cannot act on (thrusters on a car, wheels on the lander). Its
@@ -301,7 +304,8 @@ def load_suite_text(
         text, origin: the TOML and where it comes from (for messages).
         default_name: the suite's name if it has no ``name`` key.
         base_dir: the directory relative scenario paths (and the model files of inline
-            scenarios) are resolved against; the current directory by default.
+            scenarios) are resolved against; default the directory of ``origin`` when it
+            is a path (as for a scenario file's model), else the working directory.
         bundles: each ``scenarios`` entry → its bundle (:attr:`SuiteSpec.sources`): the
             scenarios are taken from them and no file is read (workers, stored suites).
     """
@@ -323,6 +327,8 @@ def load_suite_text(
     for m in metrics:
         if m not in METRICS:
             raise src.error("metrics", f"unknown metric {m!r}; known metrics: {', '.join(METRICS)}")
+    if base_dir is None:
+        base_dir = Path(origin).parent if not origin.startswith("<") else Path.cwd()
     sources, loaded = _scenario_sources(doc, src, base_dir, bundles)
     filters = tuple(_str_list(doc.get("filters", ["auto"]), src, "filters"))
     for f in filters:
@@ -402,7 +408,9 @@ def _scenario_sources(
     """Each ``scenarios`` entry as a bundle with its cell name, and the loaded scenarios."""
     refs = _str_list(require(doc, "scenarios", src, None), src, "scenarios")
     inline = as_table(doc.get("scenario", {}), src, "scenario")
-    known = scenario_lib.names()
+    # With bundles (a worker, a stored suite) nothing is read, not even the library's
+    # list: the names were checked when the suite was first loaded.
+    known = scenario_lib.names() if bundles is None else None
     for key, table in inline.items():
         as_table(table, src, f"scenario.{key}")
         if key not in refs:
@@ -411,7 +419,7 @@ def _scenario_sources(
                 f"inline scenario {key!r} is not listed in scenarios; add it there or "
                 "remove the table",
             )
-        if key in known:
+        if known is not None and key in known:
             raise src.error(
                 f"scenario.{key}",
                 f"inline scenario {key!r} has the name of a built-in scenario; give the "
@@ -427,7 +435,7 @@ def _scenario_sources(
             kind = "file"
         else:
             kind = "built-in"
-            if ref not in known:
+            if known is not None and ref not in known:
                 raise UnknownNameError(
                     "scenario", ref, known, source=src.where("scenarios"), key=f"scenarios.{i}"
                 )
@@ -474,7 +482,7 @@ def _bundle(
     """The bundle of one ``scenarios`` entry, read from the package, a file or the spec."""
     from wf_mujoco.scenarios.bundle import bundle_builtin, bundle_file, bundle_text
 
-    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    base = Path(base_dir).resolve() if base_dir is not None else Path.cwd()
     if kind == "built-in":
         return bundle_builtin(ref)
     if kind == "file":

@@ -20,7 +20,7 @@ from collections.abc import Iterable, Mapping
 from importlib import metadata
 from typing import Any
 
-from wf_mujoco.errors import ConfigError, UnknownNameError, WfError
+from wf_mujoco.errors import ConfigError, PluginImportError, UnknownNameError, WfError
 from wf_mujoco.registry import Registry, is_reference, resolve_reference
 
 CHECKED_PACKAGES = ("wf_mujoco", "mujoco", "numpy")
@@ -131,8 +131,10 @@ def plugin_problem(kind: str, name: str) -> str | None:
             "or this worker has another wf_mujoco; name it by a 'module:attr' reference or "
             "an entry point"
         )
-    except ConfigError as exc:  # the registry's one line: "plan 'm:a': cannot import ..."
+    except PluginImportError as exc:  # the registry's one line: "plan 'm:a': cannot import"
         return f"cannot import plugin {exc}"
+    except ConfigError as exc:  # it imports, but is not a valid plan, filter or kind
+        return f"cannot use plugin {exc}"
     return None
 
 
