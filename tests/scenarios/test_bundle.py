@@ -12,7 +12,7 @@ import pytest
 from wf_mujoco import scenarios
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback import Plan
-from wf_mujoco.scenarios import bundle as bundles
+from wf_mujoco.scenarios import sources as bundles
 from wf_mujoco.scenarios.bundle import ScenarioBundle, bundle_builtin, bundle_file, bundle_text
 from wf_mujoco.sensing import PerfectState
 from wf_mujoco.sim import TrueWorld, execute

@@ -13,8 +13,8 @@ file changed::
     text = bundle.to_json()                      # ship or store it
     sc = ScenarioBundle.from_json(text).load()   # reads nothing from the disk
 
-Bounds on what is read: at most :data:`MAX_FILES` referenced files of at most
-:data:`MAX_FILE_BYTES` each.
+What is read, and how paths are confined to the scenario's directory, is
+:mod:`wf_mujoco.scenarios.sources`'s.
 """
 
 from __future__ import annotations
@@ -23,270 +23,21 @@ import base64
 import binascii
 import hashlib
 import json
-import posixpath
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path, PurePosixPath, PureWindowsPath
+from pathlib import Path, PurePosixPath
 from types import MappingProxyType
 from typing import Any
 
 from wf_mujoco.errors import ConfigError, UnknownNameError
 from wf_mujoco.scenarios.base import Scenario
+from wf_mujoco.scenarios.loader import load_file, load_text, read_text
+from wf_mujoco.scenarios.sources import MAX_FILE_BYTES, MAX_FILES, scenario_path
 
-__all__ = [
-    "MAX_FILES",
-    "MAX_FILE_BYTES",
-    "DiskFiles",
-    "MemoryFiles",
-    "ScenarioBundle",
-    "bundle_builtin",
-    "bundle_file",
-    "bundle_text",
-    "mjcf_files",
-    "scenario_path",
-]
-
-MAX_FILE_BYTES = 64 * 2**20
-"""The largest referenced file read (64 MiB)."""
-MAX_FILES = 1000
-"""The most files a scenario may reference (its MJCF, includes and assets)."""
+__all__ = ["ScenarioBundle", "bundle_builtin", "bundle_file", "bundle_text"]
 
 _FORMAT = "wf_mujoco.scenario-bundle"
 _VERSION = 1
-
-# MJCF elements whose file attributes resolve through meshdir / texturedir (MuJoCo's
-# rules: meshes, skins and height fields use meshdir, textures texturedir; assetdir sets
-# both unless they are given).
-_MESH_DIR_TAGS = frozenset({"mesh", "skin", "hfield", "flexcomp"})
-_TEXTURE_ATTRS = ("file", "fileright", "fileleft", "fileup", "filedown", "filefront", "fileback")
-
-
-# ------------------------------------------------------------------------------- paths
-
-
-def scenario_path(path: str, base: str = "", *, what: str, source: str | None) -> str:
-    """``base``/``path`` normalised, as a posix path relative to the scenario's directory.
-
-    Raises a one-line ConfigError naming ``what`` when ``path`` is absolute or climbs
-    out of the scenario's directory with ``..``.
-    """
-    text = str(path).replace("\\", "/")
-    if (
-        PurePosixPath(text).is_absolute()
-        or PureWindowsPath(str(path)).is_absolute()
-        or PureWindowsPath(str(path)).drive
-    ):
-        raise ConfigError(
-            f"{what} {path!r} is an absolute path; give a path relative to the scenario's "
-            "directory (files must stay inside it)",
-            source=source,
-        )
-    if not text:
-        raise ConfigError(f"{what} is an empty path; give a file name", source=source)
-    joined = posixpath.normpath(posixpath.join(base, text))
-    if joined == "." or joined == ".." or joined.startswith("../"):
-        raise ConfigError(
-            f"{what} {path!r} is outside the scenario's directory; keep the file in that "
-            "directory or below it",
-            source=source,
-        )
-    return joined
-
-
-class DiskFiles:
-    """Files of a scenario's directory on the disk, read with the bundle's bounds."""
-
-    def __init__(self, root: str | Path):
-        self.root = Path(root)
-
-    def location(self, rel: str) -> str:
-        """Where ``rel`` is, for messages."""
-        return str(self.root / rel)
-
-    def exists(self, rel: str) -> bool:
-        """Whether ``rel`` is a file."""
-        return (self.root / rel).is_file()
-
-    def read(self, rel: str) -> bytes | None:
-        """The contents of ``rel`` (a posix path inside the directory), or None if absent."""
-        path = self.root / rel
-        if not path.is_file():
-            return None
-        try:
-            inside = path.resolve().is_relative_to(self.root.resolve())
-        except OSError:
-            inside = False
-        if not inside:  # a symbolic link out of the directory
-            raise ConfigError(
-                f"{rel!r} links to a file outside the scenario's directory; copy the file "
-                "into the directory",
-                source=self.location(rel),
-            )
-        try:
-            size = path.stat().st_size
-            if size > MAX_FILE_BYTES:
-                raise ConfigError(
-                    f"the file is {size / 2**20:.0f} MiB, above the limit of "
-                    f"{MAX_FILE_BYTES // 2**20} MiB for a scenario's files; make it smaller",
-                    source=str(path),
-                )
-            return path.read_bytes()
-        except OSError as exc:
-            raise ConfigError(f"cannot read the file ({exc.strerror})", source=str(path)) from None
-
-
-class MemoryFiles:
-    """Files given in memory (a bundle's), keyed by posix paths relative to the scenario."""
-
-    def __init__(self, files: Mapping[str, bytes], origin: str = "<bundle>"):
-        self.files = files
-        self.origin = origin
-
-    def location(self, rel: str) -> str:
-        """Where ``rel`` would be on the disk, for messages: next to the bundle's origin."""
-        if self.origin.startswith("<"):
-            return rel
-        return str(Path(self.origin).parent / rel)
-
-    def exists(self, rel: str) -> bool:
-        """Whether the bundle holds ``rel``."""
-        return rel in self.files
-
-    def read(self, rel: str) -> bytes | None:
-        """The contents of ``rel``, or None if the bundle lacks it."""
-        data = self.files.get(rel)
-        return None if data is None else bytes(data)
-
-
-FileSource = DiskFiles | MemoryFiles
-
-
-# ------------------------------------------------------------------------------- MJCF
-
-
-class _Collector:
-    """Reads an MJCF model and, recursively, every file it references."""
-
-    def __init__(self, model: str, files: FileSource):
-        self.model = model
-        self.here = posixpath.dirname(model)
-        self.source = files
-        self.files: dict[str, bytes] = {}
-
-    def fetch(self, rel: str, what: str, referrer: str) -> bytes:
-        if rel in self.files:
-            return self.files[rel]
-        if len(self.files) >= MAX_FILES:
-            raise ConfigError(
-                f"the MJCF references more than {MAX_FILES} files; merge some of them",
-                source=self.source.location(self.model),
-            )
-        data = self.source.read(rel)
-        if data is None:
-            raise ConfigError(
-                f"the MJCF references the {what} {rel!r}, which does not exist; add the file "
-                "or fix the path (relative to the main MJCF file's directory)",
-                source=self.source.location(referrer),
-            )
-        if len(data) > MAX_FILE_BYTES:
-            raise ConfigError(
-                f"the file is {len(data) / 2**20:.0f} MiB, above the limit of "
-                f"{MAX_FILE_BYTES // 2**20} MiB for a scenario's files; make it smaller",
-                source=self.source.location(rel),
-            )
-        self.files[rel] = data
-        return data
-
-    def path(self, value: str, directory: str, what: str, referrer: str) -> str:
-        base = posixpath.join(self.here, directory) if directory else self.here
-        return scenario_path(value, base, what=what, source=self.source.location(referrer))
-
-    def expand(self, rel: str, stack: tuple[str, ...]) -> list[tuple[ET.Element, str]]:
-        """Every element of file ``rel`` in document order with includes spliced in,
-        each with the file it is in. A file that is not XML is left to MuJoCo, which
-        reports it when the world is built."""
-        try:
-            root = ET.fromstring(self.files[rel])
-        except ET.ParseError:
-            return []
-        out: list[tuple[ET.Element, str]] = []
-        for element in root.iter():
-            if element.tag == "include" and element.get("file") is not None:
-                name = self.path(element.get("file", ""), "", "included file", rel)
-                if name in stack:
-                    raise ConfigError(
-                        f"the MJCF includes {name!r} inside itself; remove the cycle",
-                        source=self.source.location(rel),
-                    )
-                self.fetch(name, "included file", rel)
-                out += self.expand(name, (*stack, name))
-            else:
-                out.append((element, rel))
-        return out
-
-    def collect(self) -> dict[str, bytes]:
-        elements = self.expand(self.model, (self.model,))
-        settings: dict[str, str] = {}
-        for element, rel in elements:
-            if element.tag == "compiler":
-                for key in ("meshdir", "texturedir", "assetdir", "strippath"):
-                    if key in element.attrib:
-                        settings[key] = element.attrib[key]
-                        if key != "strippath":
-                            # A directory that escapes would let every file in it escape:
-                            # check it as a file inside it would be.
-                            value = element.attrib[key]
-                            try:
-                                self.path(posixpath.join(value, "_"), "", key, rel)
-                            except ConfigError:
-                                raise ConfigError(
-                                    f"<compiler {key}={value!r}> points outside the "
-                                    "scenario's directory (absolute, or '..' above it); "
-                                    "keep the files in that directory or below it",
-                                    source=self.source.location(rel),
-                                ) from None
-        asset = settings.get("assetdir", "")
-        mesh_dir = settings.get("meshdir", asset)
-        texture_dir = settings.get("texturedir", asset)
-        strip = settings.get("strippath", "false").strip().lower() == "true"
-        for element, rel in elements:
-            tag = element.tag
-            if tag == "model" and element.get("file") is not None:
-                raise ConfigError(
-                    f"<model file={element.get('file')!r}> sub-models are not supported in a "
-                    "scenario's MJCF; bring its bodies in with <include file=...> instead",
-                    source=self.source.location(rel),
-                )
-            if tag == "texture":
-                attrs, directory = _TEXTURE_ATTRS, texture_dir
-            elif tag in _MESH_DIR_TAGS:
-                attrs, directory = ("file",), mesh_dir
-            else:
-                attrs, directory = ("file",), ""
-            for attr in attrs:
-                value = element.get(attr)
-                if not value:
-                    continue
-                if strip:
-                    value = posixpath.basename(value.replace("\\", "/"))
-                what = f"{tag} {attr}"
-                self.fetch(self.path(value, directory, what, rel), what, rel)
-        return self.files
-
-
-def mjcf_files(model: str, files: FileSource) -> dict[str, bytes]:
-    """The MJCF file ``model`` (posix, relative to the scenario) and every file it
-    references, keyed by posix paths relative to the scenario's directory.
-
-    Raises ConfigError (one line) for a missing or too large file, too many files, or a
-    path that leaves the scenario's directory. A file that is not XML is returned as it
-    is (MuJoCo's message names the problem when the world is built).
-    """
-    collector = _Collector(model, files)
-    collector.fetch(model, "model", model)
-    return collector.collect()
-
 
 # ------------------------------------------------------------------------------- bundles
 
@@ -351,8 +102,6 @@ class ScenarioBundle:
 
     def load(self) -> Scenario:
         """The scenario, its MJCF and assets taken from :attr:`files` (never the disk)."""
-        from wf_mujoco.scenarios.loader import load_text
-
         return load_text(
             self.text,
             origin=self.origin,
@@ -424,8 +173,6 @@ def _files_of(scenario: Scenario) -> dict[str, bytes]:
 
 def bundle_file(path: str | Path) -> ScenarioBundle:
     """The scenario file at ``path`` and every file it references, read once."""
-    from wf_mujoco.scenarios.loader import load_file, read_text
-
     path = Path(path)
     text = read_text(path)
     return ScenarioBundle(text, str(path), _files_of(load_file(path)))
@@ -436,8 +183,6 @@ def bundle_text(
 ) -> ScenarioBundle:
     """A bundle of inline scenario TOML; the files it references are read from
     ``base_dir`` (without one, a scenario that references a file is refused)."""
-    from wf_mujoco.scenarios.loader import load_text
-
     scenario = load_text(
         text,
         origin=origin,

@@ -117,7 +117,7 @@ from wf_mujoco.scenarios.base import (
     StateMap,
     TrueWorldSettings,
 )
-from wf_mujoco.scenarios.bundle import DiskFiles, MemoryFiles, mjcf_files, scenario_path
+from wf_mujoco.scenarios.sources import DiskFiles, MemoryFiles, mjcf_files, scenario_path
 from wf_mujoco.scenarios.toml_tools import (
     TomlSource,
     as_float,
