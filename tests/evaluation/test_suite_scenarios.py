@@ -14,9 +14,10 @@ import pytest
 from wf_mujoco import scenarios
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.evaluation.runner import rows_equal, run_suite
-from wf_mujoco.evaluation.spec import _toml_text, load_suite, load_suite_text
+from wf_mujoco.evaluation.spec import load_suite, load_suite_text
 from wf_mujoco.evaluation.store import ResultStore
 from wf_mujoco.scenarios.bundle import ScenarioBundle
+from wf_mujoco.scenarios.toml_tools import to_toml
 
 BUG_TRAP = files("wf_mujoco.scenarios").joinpath("library/bug-trap.toml").read_text()
 
@@ -249,7 +250,7 @@ def test_workers_reparse_from_the_bundles_alone(tmp_path, trap_file):
 @pytest.mark.parametrize("name", scenarios.names())
 def test_the_toml_writer_round_trips_every_builtin_scenario(name):
     doc = tomllib.loads(files("wf_mujoco.scenarios").joinpath(f"library/{name}.toml").read_text())
-    assert tomllib.loads(_toml_text(doc)) == doc
+    assert tomllib.loads(to_toml(doc)) == doc
 
 
 def test_the_toml_writer_round_trips_odd_values():
@@ -259,7 +260,7 @@ def test_the_toml_writer_round_trips_odd_values():
         "t": {"u": {"v": [[1, 2], []]}, "inline": [{"a": 1}, {"b": {"c": "d"}}]},
         "arr": [{"x": 1, "sub": {"y": 2}}, {"x": 3}],
     }
-    assert tomllib.loads(_toml_text(doc)) == doc
+    assert tomllib.loads(to_toml(doc)) == doc
 
 
 def test_a_database_from_before_scenarios_were_stored_still_opens(tmp_path):

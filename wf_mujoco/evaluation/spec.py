@@ -83,13 +83,10 @@ from __future__ import annotations
 
 import hashlib
 import itertools
-import json
-import math
 import os
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from datetime import date, datetime, time
 from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -110,9 +107,11 @@ from wf_mujoco.assembly import (
 from wf_mujoco.assembly.cells import mismatch_applies
 from wf_mujoco.errors import ConfigError, UnknownNameError
 from wf_mujoco.evaluation.records import METRICS, SuiteScenario, cell_key
+from wf_mujoco.evaluation.suite_scenarios import is_scenario_path, scenario_sources
 from wf_mujoco.scenarios.toml_tools import (
     TomlSource,
     as_float,
+    as_names,
     as_str,
     as_table,
     check_keys,
@@ -323,14 +322,14 @@ def load_suite_text(
     if keep not in KEEP:
         raise src.error("keep_trajectories", f"must be one of {', '.join(KEEP)}, got {keep!r}")
 
-    metrics = tuple(_str_list(doc.get("metrics", list(METRICS)), src, "metrics"))
+    metrics = tuple(as_names(doc.get("metrics", list(METRICS)), src, "metrics"))
     for m in metrics:
         if m not in METRICS:
             raise src.error("metrics", f"unknown metric {m!r}; known metrics: {', '.join(METRICS)}")
     if base_dir is None:
         base_dir = Path(origin).parent if not origin.startswith("<") else Path.cwd()
-    sources, loaded = _scenario_sources(doc, src, base_dir, bundles)
-    filters = tuple(_str_list(doc.get("filters", ["auto"]), src, "filters"))
+    sources, loaded = scenario_sources(doc, src, base_dir, bundles)
+    filters = tuple(as_names(doc.get("filters", ["auto"]), src, "filters"))
     for f in filters:
         if f in PSEUDO_FILTERS:
             continue
@@ -392,188 +391,6 @@ def _check_combinations(spec: SuiteSpec, src: TomlSource) -> None:
                 check_filter(resolve_filter(f, system), system)
             except ConfigError as exc:
                 raise src.error("filters", f"scenario {sc_name!r}: {exc.detail}") from None
-
-
-def is_scenario_path(ref: str) -> bool:
-    """Whether a ``scenarios`` entry names a file (ends in ``.toml`` or holds a separator)."""
-    return ref.endswith(".toml") or "/" in ref or os.sep in ref
-
-
-def _scenario_sources(
-    doc: dict,
-    src: TomlSource,
-    base_dir: str | os.PathLike[str] | None,
-    bundles: Mapping[str, ScenarioBundle] | None,
-) -> tuple[tuple[SuiteScenario, ...], dict[str, Scenario]]:
-    """Each ``scenarios`` entry as a bundle with its cell name, and the loaded scenarios."""
-    refs = _str_list(require(doc, "scenarios", src, None), src, "scenarios")
-    inline = as_table(doc.get("scenario", {}), src, "scenario")
-    # With bundles (a worker, a stored suite) nothing is read, not even the library's
-    # list: the names were checked when the suite was first loaded.
-    known = scenario_lib.names() if bundles is None else None
-    for key, table in inline.items():
-        as_table(table, src, f"scenario.{key}")
-        if key not in refs:
-            raise src.error(
-                f"scenario.{key}",
-                f"inline scenario {key!r} is not listed in scenarios; add it there or "
-                "remove the table",
-            )
-        if known is not None and key in known:
-            raise src.error(
-                f"scenario.{key}",
-                f"inline scenario {key!r} has the name of a built-in scenario; give the "
-                "table another name",
-            )
-    sources: list[SuiteScenario] = []
-    loaded: dict[str, Scenario] = {}
-    ref_of: dict[str, str] = {}
-    for i, ref in enumerate(refs):
-        if ref in inline:
-            kind = "inline"
-        elif is_scenario_path(ref):
-            kind = "file"
-        else:
-            kind = "built-in"
-            if known is not None and ref not in known:
-                raise UnknownNameError(
-                    "scenario", ref, known, source=src.where("scenarios"), key=f"scenarios.{i}"
-                )
-        if ref in ref_of:
-            raise src.error(
-                "scenarios", f"scenario {ref!r} is listed twice; list each scenario once"
-            )
-        if bundles is not None:
-            if ref not in bundles:
-                raise src.error(
-                    "scenarios",
-                    f"no stored text of scenario {ref!r}: the suite was shipped without it; "
-                    "load the suite from its file or its results database",
-                )
-            bundle = bundles[ref]
-        else:
-            bundle = _bundle(ref, kind, inline, src, base_dir)
-        scenario = _load_bundle(bundle, ref, kind, src)
-        name = ref if kind != "file" else scenario.name
-        if "|" in name:
-            raise src.error(
-                "scenarios",
-                f"scenario name {name!r} holds '|', which separates a cell's fields; rename it",
-            )
-        if name in ref_of:
-            raise src.error(
-                "scenarios",
-                f"scenarios {ref_of[name]!r} and {ref!r} are both named {name!r}, and cells are "
-                "named by their scenario: give one of them another name (its 'name' key)",
-            )
-        ref_of[name] = ref
-        sources.append(SuiteScenario(ref, name, kind, bundle))
-        loaded[name] = scenario
-    return tuple(sources), loaded
-
-
-def _bundle(
-    ref: str,
-    kind: str,
-    inline: Mapping[str, Any],
-    src: TomlSource,
-    base_dir: str | os.PathLike[str] | None,
-) -> ScenarioBundle:
-    """The bundle of one ``scenarios`` entry, read from the package, a file or the spec."""
-    from wf_mujoco.scenarios.bundle import bundle_builtin, bundle_file, bundle_text
-
-    base = Path(base_dir).resolve() if base_dir is not None else Path.cwd()
-    if kind == "built-in":
-        return bundle_builtin(ref)
-    if kind == "file":
-        path = Path(ref).expanduser()
-        path = (path if path.is_absolute() else base / path).resolve()
-        if not path.is_file():
-            raise src.error(
-                "scenarios",
-                f"no scenario file {str(path)!r} (scenarios entry {ref!r}); give a path "
-                f"relative to the spec's directory ({base}) or an absolute one",
-            )
-        return bundle_file(path)
-    table = dict(inline[ref])
-    if table.get("name", ref) != ref:
-        raise src.error(
-            f"scenario.{ref}.name",
-            f"an inline scenario is named by its table: leave 'name' out or make it {ref!r}",
-        )
-    table["name"] = ref
-    try:
-        origin = f"{src.origin} [scenario.{ref}]"
-        return bundle_text(_toml_text(table), origin=origin, base_dir=base)
-    except ConfigError as exc:
-        raise _inline_error(exc, ref, src) from None
-
-
-def _load_bundle(bundle: ScenarioBundle, ref: str, kind: str, src: TomlSource) -> Scenario:
-    """The bundle's scenario; an inline scenario's error is located in the spec's text."""
-    try:
-        return bundle.load()
-    except ConfigError as exc:
-        if kind == "inline":
-            raise _inline_error(exc, ref, src) from None
-        raise
-
-
-def _inline_error(exc: ConfigError, ref: str, src: TomlSource) -> ConfigError:
-    key = f"scenario.{ref}" + (f".{exc.key}" if exc.key else "")
-    return ConfigError(exc.detail, source=src.where(key), key=key)
-
-
-_BARE_KEY = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
-
-
-def _toml_key(key: str) -> str:
-    return key if key and set(key) <= _BARE_KEY else json.dumps(key, ensure_ascii=False)
-
-
-def _toml_value(value: Any) -> str:
-    """One TOML value, inline (tables as ``{...}``)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        return repr(value)  # 'inf', '-inf', '1e-05', '0.5': all TOML floats
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)  # JSON's escapes are TOML's
-    if isinstance(value, datetime | date | time):
-        return value.isoformat()
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, dict):
-        items = ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items())
-        return "{" + items + "}"
-    raise TypeError(f"{type(value).__name__} is not a TOML value")
-
-
-def _toml_text(table: Mapping[str, Any], prefix: str = "") -> str:
-    """TOML text of a parsed table: ``tomllib.loads(_toml_text(t)) == t`` (how an inline
-    scenario becomes the text of a scenario file)."""
-    lines, later = [], []
-
-    def is_tables(v: Any) -> bool:
-        return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-    for key, value in table.items():
-        if isinstance(value, dict) or is_tables(value):
-            later.append((key, value))
-        else:
-            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
-    for key, value in later:
-        path = f"{prefix}{_toml_key(key)}"
-        if isinstance(value, dict):
-            lines += ["", f"[{path}]", _toml_text(value, f"{path}.")]
-        else:
-            for item in value:
-                lines += ["", f"[[{path}]]", _toml_text(item, f"{path}.")]
-    return "\n".join(line for line in lines).strip("\n") + ("\n" if not prefix else "")
 
 
 def _plans(doc: dict, src: TomlSource) -> tuple[PlanEntry, ...]:
@@ -658,12 +475,6 @@ def _int(value: Any, src: TomlSource, key: str, *, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise src.error(key, f"must be a whole number ≥ {minimum}, got {value!r}")
     return int(value)
-
-
-def _str_list(value: Any, src: TomlSource, key: str) -> list[str]:
-    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-        raise src.error(key, f"must be a non-empty list of names, got {value!r}")
-    return list(value)
 
 
 # ------------------------------------------------------------------ built-in suites

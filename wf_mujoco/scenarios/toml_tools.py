@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import tomllib
 from collections.abc import Mapping
+from datetime import date, datetime, time
 from typing import Any
 
 import numpy as np
@@ -136,3 +138,62 @@ def as_table(value: Any, src: TomlSource, key: str) -> dict[str, Any]:
     if not isinstance(value, dict):
         raise src.error(key, f"expected a table [{key}], got {type(value).__name__}")
     return value
+
+
+def as_names(value: Any, src: TomlSource, key: str) -> list[str]:
+    """A non-empty list of strings (names) at ``key``, else a located one-line error."""
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+        raise src.error(key, f"must be a non-empty list of names, got {value!r}")
+    return list(value)
+
+
+_BARE_KEY = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
+
+
+def _toml_key(key: str) -> str:
+    return key if key and set(key) <= _BARE_KEY else json.dumps(key, ensure_ascii=False)
+
+
+def _toml_value(value: Any) -> str:
+    """One TOML value, inline (tables as ``{...}``)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        return repr(value)  # 'inf', '-inf', '1e-05', '0.5': all TOML floats
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # JSON's escapes are TOML's
+    if isinstance(value, datetime | date | time):
+        return value.isoformat()
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        items = ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items())
+        return "{" + items + "}"
+    raise TypeError(f"{type(value).__name__} is not a TOML value")
+
+
+def to_toml(table: Mapping[str, Any], prefix: str = "") -> str:
+    """TOML text of a parsed table: ``tomllib.loads(to_toml(t)) == t`` (how an inline
+    scenario of a suite becomes the text of a scenario file)."""
+    lines, later = [], []
+
+    def is_tables(v: Any) -> bool:
+        return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
+    for key, value in table.items():
+        if isinstance(value, dict) or is_tables(value):
+            later.append((key, value))
+        else:
+            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
+    for key, value in later:
+        path = f"{prefix}{_toml_key(key)}"
+        if isinstance(value, dict):
+            lines += ["", f"[{path}]", to_toml(value, f"{path}.")]
+        else:
+            for item in value:
+                lines += ["", f"[[{path}]]", to_toml(item, f"{path}.")]
+    return "\n".join(line for line in lines).strip("\n") + ("\n" if not prefix else "")
