@@ -53,12 +53,25 @@ def _part(module: str) -> str:
     return parts[1] if len(parts) > 1 else "__init__"
 
 
+def _parse(path: Path) -> ast.Module:
+    # CPython < 3.11.8 can fail a parse spuriously while other threads of the test
+    # process run (gh-106905: "AST constructor recursion depth mismatch"); the counter
+    # is reset at the start of every parse, so a second parse of the same text succeeds.
+    for attempt in range(3):
+        try:
+            return ast.parse(path.read_text(encoding="utf-8"))
+        except SystemError:
+            if attempt == 2:
+                raise
+    raise AssertionError("unreachable")
+
+
 def _imports(path: Path) -> list[tuple[int, str]]:
     """``(line, module)`` of every wf_mujoco import in ``path``, relative ones resolved."""
     rel = path.relative_to(ROOT.parent).with_suffix("")
     package = list(rel.parts[:-1])  # a module's package, or the package of an __init__
     found = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in ast.walk(_parse(path)):
         if isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package[: len(package) - (node.level - 1)]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -129,3 +130,36 @@ def test_a_plugin_plan_and_filter_by_reference_run_a_rollout(plugin):
     world = TrueWorld(sc, seed=0)
     with pytest.raises(ConfigError, match="filter 'asmplug:oracle' has no parameter 'lag'"):
         make_filter("asmplug:oracle", world, lag=1)
+
+
+def test_a_scenario_file_names_a_plugin_system_by_reference(tmp_path, monkeypatch):
+    (tmp_path / "sysplug.py").write_text(
+        textwrap.dedent(
+            '''
+            from wf_mujoco.systems import DoubleIntegrator
+
+
+            class Hovercraft(DoubleIntegrator):
+                """A puck by another name: the double integrator's tags and MuJoCo robot."""
+
+                name = "hovercraft"
+            '''
+        )
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    text = (Path(scenarios.__file__).parent / "library" / "bug-trap.toml").read_text()
+    text = text.replace('name = "double-integrator"', 'name = "sysplug:Hovercraft"')
+    (tmp_path / "hover.toml").write_text(text)
+    try:
+        sc = scenarios.load(tmp_path / "hover.toml")
+        assert sc.system.name == "hovercraft" and "linear" in sc.system.tags
+        run = run_rollout(sc, plan="tracker", filter="kalman", horizon=2.0)
+        reference = run_rollout(scenarios.load("bug-trap"), filter="kalman", horizon=2.0)
+        np.testing.assert_array_equal(run.rollout.states, reference.rollout.states)
+        bad = text.replace("sysplug:Hovercraft", "sysplug:Nope")
+        (tmp_path / "bad.toml").write_text(bad)
+        with pytest.raises(ConfigError, match="module 'sysplug' has no attribute 'Nope'"):
+            scenarios.load(tmp_path / "bad.toml")
+    finally:
+        systems.registry.SYSTEMS.unregister("sysplug:Hovercraft")
+        sys.modules.pop("sysplug", None)
