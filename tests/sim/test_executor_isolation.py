@@ -1,9 +1,11 @@
 """Exceptions of a plan, a filter or the simulator end worlds, not the executor.
 
-A batched call that raises ends every world active in it as ``diverged`` with the
-exception as reason; worlds that ended before keep their records, and the records of the
-failing worlds up to the failure are those of a run without it. ``KeyboardInterrupt``
-passes through.
+In the loop, a batched call that raises ends every world active in it as ``diverged``
+with the exception as reason (``isolate=False``); worlds that ended before keep their
+records, and the records of the failing worlds up to the failure are those of a run
+without it. ``execute_batch`` then runs those worlds again alone, so only the world that
+raised ends ``diverged``: the others get exactly the rollouts of a batch without the
+failure. ``KeyboardInterrupt`` passes through.
 """
 
 from __future__ import annotations
@@ -160,7 +162,9 @@ def test_a_raising_plan_ends_the_world_as_diverged(bug_trap, choose):
 def test_a_raising_plan_ends_the_active_worlds_and_finished_ones_keep_their_records(bug_trap):
     # World 0 ends at 0.5 s on a NaN action (that row only); at 1 s the plan raises.
     ref = _batch(bug_trap, lambda p: Failing(p, nan_rows=[0], nan_after=0.5))
-    out = _batch(bug_trap, lambda p: Failing(p, nan_rows=[0], nan_after=0.5, after=1.0))
+    out = _batch(
+        bug_trap, lambda p: Failing(p, nan_rows=[0], nan_after=0.5, after=1.0), isolate=False
+    )
     assert ref[0].status == "diverged" and "non-finite action" in ref[0].reason
     assert {r.status for r in ref[1:]} == {"timeout"}
     assert_same(out[0], ref[0])
@@ -186,7 +190,7 @@ def test_a_raising_filter_ends_the_world_as_diverged(bug_trap):
 
 def test_a_raising_filter_ends_every_active_world_of_a_batch(bug_trap):
     ref = _batch(bug_trap)
-    out = _batch(bug_trap, wrap_filter=lambda f: FailingFilter(f, at=10))
+    out = _batch(bug_trap, wrap_filter=lambda f: FailingFilter(f, at=10), isolate=False)
     for r, want in zip(out, ref, strict=True):
         assert (r.status, r.steps) == ("diverged", 10)
         assert r.reason == "the filter raised RuntimeError: filter broke"
@@ -205,11 +209,78 @@ def test_a_raising_simulator_ends_the_world_as_diverged(bug_trap):
 
 def test_a_raising_batch_step_ends_the_stepped_worlds(bug_trap):
     ref = _batch(bug_trap)
-    out = _batch(bug_trap, worlds_cls=FailingWorlds)
+    out = _batch(bug_trap, worlds_cls=FailingWorlds, isolate=False)
     for r, want in zip(out, ref, strict=True):
         assert r.status == "diverged" and "simulation unstable" in r.reason
         assert r.reason.startswith("the simulator raised RuntimeError")
         assert_prefix(r, want, r.steps)
+
+
+class RaisingPast(Plan):
+    """A real plan that raises at the start for any world that starts beyond ``x`` along
+    q1: what one world of a batch does decides whether the batched call fails."""
+
+    def __init__(self, plan, x):
+        self.plan, self.x = plan, x
+
+    def reset(self, batch=1):
+        self.plan.reset(batch)
+
+    def action(self, eta, t):
+        if t == 0.0 and (eta[:, 0] > self.x).any():
+            raise ValueError(f"q1 beyond {self.x}")
+        return self.plan.action(eta, t)
+
+
+def test_only_the_world_that_raises_ends_and_the_others_of_its_batch_go_on(bug_trap):
+    spec = MismatchSpec.parse(["initial_state_error=normal:0.5"])
+    plan = make_plan("tracker", bug_trap)
+    worlds = BatchedWorlds(bug_trap, [21, 22, 23], mismatch=spec, nthread=1)
+    filt = make_filter("perfect", worlds)
+    ref = execute_batch(worlds, plan, filt, horizon=HORIZON)
+    starts = np.sort([r.states[0, 0] for r in ref])  # each reset draws the start anew
+    high = int(np.argmax([r.states[0, 0] for r in ref]))
+    x = 0.5 * (starts[-1] + starts[-2])  # only world `high` starts beyond x
+    # Each run of the same worlds draws new starts and noise, so the reference is the
+    # run just before: the same worlds, rebuilt.
+    worlds = BatchedWorlds(bug_trap, [21, 22, 23], mismatch=spec, nthread=1)
+    filt = make_filter("perfect", worlds)
+    out = execute_batch(
+        worlds, RaisingPast(make_plan("tracker", bug_trap), x), filt, horizon=HORIZON
+    )
+    for i, (r, want) in enumerate(zip(out, ref, strict=True)):
+        if i == high:
+            assert (r.status, r.steps) == ("diverged", 0)
+            assert r.reason == f"the plan raised ValueError: q1 beyond {x}"
+        else:  # never beyond x: the rollout of the batch without the failure
+            assert_same(r, want)
+    # Without isolation the loop's rule ends every world of the failing call.
+    worlds = BatchedWorlds(bug_trap, [21, 22, 23], mismatch=spec, nthread=1)
+    filt = make_filter("perfect", worlds)
+    shared = execute_batch(
+        worlds, RaisingPast(make_plan("tracker", bug_trap), x), filt, horizon=HORIZON,
+        isolate=False,
+    )  # fmt: skip
+    assert {r.status for r in shared} == {"diverged"}
+
+
+def test_worlds_of_a_failed_batch_step_run_alone_reach_their_own_ends(bug_trap):
+    ref = _batch(bug_trap)
+    out = _batch(bug_trap, worlds_cls=FailingWorlds)  # the batch's physics fails at 1 s
+    for r, want in zip(out, ref, strict=True):
+        assert_same(r, want)  # each world alone does not fail, and is the batch's row
+
+
+def test_a_single_world_of_a_batch_is_its_row_of_the_last_run(bug_trap):
+    spec = MismatchSpec.parse(["mass_scale=uniform:0.3", "initial_state_error=normal:0.3"])
+    worlds = BatchedWorlds(bug_trap, [5, 6], mismatch=spec, nthread=1)
+    plan = make_plan("tracker", bug_trap)
+    for _ in range(2):  # a second run draws new starts and noise: single() follows
+        rows = execute_batch(worlds, plan, make_filter("kalman", worlds), horizon=HORIZON)
+        for i in range(2):
+            alone = worlds.single(i)
+            got = execute(alone, plan, make_filter("kalman", alone), horizon=HORIZON)
+            assert_same(got, rows[i])
 
 
 def test_a_failing_start_is_a_diverged_rollout_of_every_world(bug_trap):

@@ -11,14 +11,16 @@ every world runs on its own compiled model (``Batch.set_models``).
 runs on a batch of one) on all worlds at once: the plan and the filter are called once
 per period on the batch. World i's rollout equals
 ``execute(TrueWorld(scenario, seed=seeds[i], ...))`` bit for bit. An exception of the
-plan, the filter or the simulator never leaves :func:`execute_batch`: it ends the worlds
-that were active in the failing call as ``diverged``, with a reason naming what raised,
-and the others keep their records (see :mod:`wf_mujoco.sim.executor`).
+plan, the filter or the simulator never leaves :func:`execute_batch`: the worlds that
+were active in the failing call are run again one by one, so that the world that raised
+ends ``diverged`` with a reason naming what raised and the others reach their own ends
+(see :mod:`wf_mujoco.sim.executor`).
 """
 
 from __future__ import annotations
 
 import copy
+import time
 from collections import deque
 from collections.abc import Sequence
 from typing import Any
@@ -27,7 +29,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from wf_mujoco.sim.executor import Rollout, _closed_loop
+from wf_mujoco.sim.executor import Rollout, _closed_loop, execute
 from wf_mujoco.sim.mismatch import (
     MismatchSample,
     MismatchSpec,
@@ -41,6 +43,7 @@ from wf_mujoco.sim.mismatch import (
 from wf_mujoco.sim.sensors import SensorNoise, SensorSuite
 from wf_mujoco.sim.world import (
     DIVERGENCE_WARNINGS,
+    TrueWorld,
     _rest,
     _sample,
     _thruster_plane,
@@ -74,6 +77,7 @@ class BatchedWorlds:
         nthread: int = 0,
     ):
         self.scenario = scenario
+        self._sensors, self._noise_arg = sensors, noise  # to build world i alone
         self.nsim = len(seeds)
         self.seeds = tuple(int(s) for s in seeds)  # what a filter's random draws are seeded from
         streams = [np.random.SeedSequence(s).spawn(3) for s in seeds]
@@ -117,8 +121,29 @@ class BatchedWorlds:
         self._sensordata = b.bind("sensordata")
         self.reset()
 
+    def single(self, i: int) -> TrueWorld:
+        """World ``i`` alone: a TrueWorld of its seed and mismatch sample whose random
+        streams stand where row ``i``'s stood at this batch's last reset, so that a run
+        from its reset equals row ``i`` of the batch's last run bit for bit."""
+        world = TrueWorld(
+            self.scenario,
+            mismatch=self.samples[i],
+            sensors=self._sensors,
+            noise=self._noise_arg,
+            seed=self.seeds[i],
+        )
+        init, noise = self._streams_at_reset[i]
+        world._init_rng.bit_generator.state = init
+        world._noise_rng.bit_generator.state = noise
+        return world
+
     def reset(self) -> None:
         """Every world at the scenario's start plus its own initial-state error."""
+        # Where each world's random streams stand now, for :meth:`single`.
+        self._streams_at_reset = [
+            (a.bit_generator.state, b.bit_generator.state)
+            for a, b in zip(self._init_rng, self._noise_rng, strict=True)
+        ]
         system, b = self.scenario.system, self.batch
         b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
         scale = initial_state_scale(system)
@@ -191,6 +216,7 @@ def execute_batch(
     info: Sequence[dict[str, Any]] | None = None,
     wall_limit: float | None = None,
     choose=None,
+    isolate: bool = True,
 ) -> list[Rollout]:
     """Run ``plan`` with ``filt`` in every world; one Rollout per world, as :func:`execute`.
 
@@ -199,12 +225,17 @@ def execute_batch(
     worlds still running with status ``time-limit``. ``choose`` picks among the plan's
     progress actions, as in :func:`execute`.
 
-    A batched call of the plan or the filter that raises ends every world active in it
-    as ``diverged`` ("the plan raised ValueError: ..."); a failing ``apply`` ends the
-    worlds it stepped ("the simulator raised ..."). Worlds that had already ended keep
-    their rollouts; ``KeyboardInterrupt`` propagates.
+    An exception isolates the world that raised it: a batched call of the plan or the
+    filter that raises (or a failing ``apply``) ends every world in that call, and each
+    of them is then run again alone (:meth:`BatchedWorlds.single`, the same world bit for
+    bit), within what is left of ``wall_limit``. The one that raises ends ``diverged``
+    with the exception as its reason ("the plan raised ValueError: ..."); the others
+    get the rollouts they would have had without it. Worlds that had already ended keep
+    their rollouts; ``KeyboardInterrupt`` propagates. ``isolate=False`` keeps the
+    batch's outcome instead (every world of the failing call ``diverged``).
     """
-    return _closed_loop(
+    deadline = None if wall_limit is None else time.perf_counter() + wall_limit
+    rollouts, shared = _closed_loop(
         worlds,
         plan,
         filt,
@@ -214,3 +245,19 @@ def execute_batch(
         wall_limit=wall_limit,
         choose=choose,
     )
+    if not isolate:
+        return rollouts
+    for i in np.flatnonzero(shared > 1):
+        left = None if deadline is None else max(0.0, deadline - time.perf_counter())
+        cov = prior_cov[i] if prior_cov is not None and np.ndim(prior_cov) == 3 else prior_cov
+        rollouts[i] = execute(
+            worlds.single(i),
+            plan,
+            filt,
+            horizon=horizon,
+            prior_cov=cov,
+            info=None if info is None else dict(info[i]),
+            wall_limit=left,
+            choose=choose,
+        )
+    return rollouts

@@ -16,14 +16,17 @@ Exceptions (any ``Exception``; ``KeyboardInterrupt`` and other ``BaseException``
 through) end worlds, not the executor:
 
 - the plan (``reset``, ``attach``, ``action``, a ``choose`` rule's pick) or the filter
-  (``reset``, ``update``) raising in a batched call ends *every world that was active in
-  that call* as ``diverged``, with a reason naming the part and the exception ("the
-  plan raised ValueError: ..."). Plans and filters keep per-row state that a call may
-  have advanced part way (a tracker's progress, a filter's means) and offer no way to
-  call them on fewer rows, so neither a retry nor blaming one row can be done safely;
-  for a batch of one this is exactly the failing world. Worlds that ended earlier keep
-  their records. Non-finite values in some rows only (NaN actions, NaN estimates) still
-  end only those rows;
+  (``reset``, ``update``) raising in a batched call ends the loop's *every world that
+  was active in that call* as ``diverged``, with a reason naming the part and the
+  exception ("the plan raised ValueError: ..."). Plans and filters keep per-row state
+  that a call may have advanced part way (a tracker's progress, a filter's means) and
+  offer no way to call them on fewer rows, so neither a retry nor blaming one row can
+  be done safely inside the loop. :func:`~wf_mujoco.sim.batch.execute_batch` therefore
+  runs each world so ended again, alone, from its seed (a world's rollout does not
+  depend on the others of its batch): the world that raises ends ``diverged`` with its
+  reason, the others run to their own end. Worlds that ended earlier keep their
+  records. Non-finite values in some rows only (NaN actions, NaN estimates) end only
+  those rows;
 - the simulator (``apply``, reading the state, observations, divergence or contacts)
   raising ends the worlds stepped in that period ("the simulator raised ...");
 - a failure while starting (reset, first observation, first filter update) ends every
@@ -331,7 +334,7 @@ def execute(
         info=None if info is None else [info],
         wall_limit=wall_limit,
         choose=choose,
-    )[0]
+    )[0][0]
 
 
 def _closed_loop(
@@ -344,8 +347,9 @@ def _closed_loop(
     info: Sequence[dict[str, Any]] | None,
     wall_limit: float | None,
     choose,
-) -> list[Rollout]:
-    """The one closed loop of both executors: one Rollout per world of ``worlds``.
+) -> tuple[list[Rollout], np.ndarray]:
+    """The one closed loop of both executors: one Rollout per world of ``worlds``, and
+    ``(B,)`` how many worlds ended on the exception that ended each (1 if none).
 
     The plan and the filter see all B rows each period (finished worlds keep their last
     values and are no longer stepped). Exceptions end worlds as the module's docstring
@@ -363,10 +367,16 @@ def _closed_loop(
     obs, actions = np.full((B, steps + 1, p), np.nan), np.full((B, steps, m), np.nan)
     end: list[tuple[int, str, str] | None] = [None] * B
     diag = _Diagnostics(B)
+    shared = np.ones(B, dtype=int)  # how many worlds ended with each world's exception
 
     def stop(rows, k: int, status: str, reason: str) -> None:
         for i in np.flatnonzero(rows) if np.ndim(rows) else [rows]:
             end[i] = (k, status, reason)
+
+    def fail(rows: np.ndarray, k: int, reason: str) -> None:
+        """End ``rows`` on an exception of a call they all were in."""
+        shared[rows] = int(np.count_nonzero(rows))
+        stop(rows, k, "diverged", reason)
 
     def running() -> np.ndarray:
         return np.array([e is None for e in end])
@@ -388,7 +398,7 @@ def _closed_loop(
         part = "the simulator"
         hit = worlds.collided()
     except Exception as exc:  # worlds that cannot even start are diverged rollouts
-        stop(np.ones(B, dtype=bool), 0, "diverged", f"initialisation failed: {_raised(part, exc)}")
+        fail(np.ones(B, dtype=bool), 0, f"initialisation failed: {_raised(part, exc)}")
     else:
         for i in range(B):
             if hit[i] or not scenario.is_free(states[i, 0]):
@@ -409,7 +419,7 @@ def _closed_loop(
             else:
                 u = np.asarray(choose.pick(plan, eta, t, actions[:, k - 1] if k else None))
         except Exception as exc:
-            stop(active, k, "diverged", _raised("the plan", exc))
+            fail(active, k, _raised("the plan", exc))
             continue
         if u.shape != (B, m):
             stop(active, k, "diverged", f"the plan returned actions of shape {u.shape}, not {B, m}")
@@ -427,7 +437,7 @@ def _closed_loop(
             tk, x, y = worlds.time, worlds.state(), worlds.observe()
             why, hit = worlds.diverged(), worlds.collided()
         except Exception as exc:
-            stop(active, k, "diverged", _raised("the simulator", exc))
+            fail(active, k, _raised("the simulator", exc))
             continue
         actions[active, k] = u[active]
         times[active, k + 1], states[active, k + 1], obs[active, k + 1] = tk, x[active], y[active]
@@ -448,7 +458,7 @@ def _closed_loop(
             # Finished worlds get stand-ins (their last reading); their rows are not read.
             est = filt.update(u, np.where(active[:, None], y, obs[:, k]), x)
         except Exception as exc:
-            stop(active, k + 1, "diverged", _raised("the filter", exc))
+            fail(active, k + 1, _raised("the filter", exc))
             continue
         est = np.asarray(est, dtype=float)
         if est.shape != (B, n):
@@ -480,4 +490,4 @@ def _closed_loop(
                 record,
             )
         )
-    return rollouts
+    return rollouts, shared
