@@ -65,9 +65,11 @@ def test_parameters_lists_constructor_defaults():
     assert parameters("lander")["gravity"] == 1.62
 
 
-def test_register_refuses_a_taken_name():
+def test_register_refuses_a_taken_name_and_changes_nothing():
+    lander = type(make("lander"))
     with pytest.raises(ValueError, match="already registered"):
-        register("dubins")(type(make("lander")))
+        register("dubins")(lander)
+    assert lander.name == "lander" and "thrusters" in lander.tags
 
 
 def test_names_by_tag():

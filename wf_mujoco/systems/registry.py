@@ -32,9 +32,9 @@ def register(name: str, *, tags: Sequence[str] = ()) -> Callable[[S], S]:
         )
 
     def decorator(cls: S) -> S:
+        SYSTEMS.register(name, cls, tags=tags)  # first: a taken name changes nothing
         cls.name = name
         cls.tags = frozenset(tags)
-        SYSTEMS.register(name, cls, tags=tags)
         return cls
 
     return decorator
