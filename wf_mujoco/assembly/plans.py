@@ -55,6 +55,7 @@ from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback.base import Plan
 from wf_mujoco.feedback.navigation import NavigationFunctionPlan
 from wf_mujoco.feedback.open_loop import OpenLoop, rest_action
+from wf_mujoco.feedback.planned import planned_plan
 from wf_mujoco.feedback.reference import (
     cruise_speed,
     disc_checker,
@@ -65,8 +66,9 @@ from wf_mujoco.feedback.reference import (
 )
 from wf_mujoco.feedback.trackers import PDTracker, PurePursuit
 from wf_mujoco.feedback.triangulation import TriangulationPlan
-from wf_mujoco.feedback.value_iteration import SCENARIO_REQUIRES
-from wf_mujoco.registry import Entry, Registry
+from wf_mujoco.feedback.value_iteration import SCENARIO_REQUIRES, scenario_value_function
+from wf_mujoco.planning import PLANNERS
+from wf_mujoco.registry import Entry, Registry, factory_parameters
 from wf_mujoco.sensing.localize import Localize
 from wf_mujoco.trajectory.plans import pipeline_plan, trajopt_plan
 from wf_mujoco.trajectory.tracking import TVLQR, Stanley
@@ -232,78 +234,40 @@ def _triangulation(
     return TriangulationPlan(field, system, speed, smooth, **params)
 
 
-@PLANS.register("value-iteration", requires=SCENARIO_REQUIRES)
+@PLANS.register(
+    "value-iteration",
+    requires=SCENARIO_REQUIRES,
+    params_from=((scenario_value_function, 1),),
+)
 def _value_iteration(
     scenario,
     *,
     cells: list[int | None] | None = None,
     shape: list[int] | None = None,
-    dt: float | None = None,
-    speed_bound: float | None = None,
-    stage_cost: str = "time",
-    tol: float = 1e-6,
-    max_iterations: int = 5000,
-    collision_resolution: float | None = None,
-    dtype: str = "float64",
-    threads: int | None = None,
     hold: float | None = None,
+    **params: Any,
 ) -> Plan:
     """III.B: the greedy plan of eq. (8) on G* from value iteration over a grid on X.
 
     Grid, Δt and collision resolution default from the goal's size and the robot
     (``value_iteration.scenario_defaults``); ``cells`` (points per axis, ``shape`` is
-    its older name) overrides them. Obstacles are lifted into X: a step that collides
+    its older name) overrides them; the other parameters are those of
+    ``scenario_value_function``. Obstacles are lifted into X: a step that collides
     anywhere along its motion costs ∞. Each action is held ``hold`` s (default Δt).
     """
-    from wf_mujoco.feedback.value_iteration import scenario_value_function
-
     if shape is not None and cells is not None:
         raise ConfigError("value-iteration: pass cells or its older name shape, not both")
-    vf = scenario_value_function(
-        scenario,
-        cells=cells if cells is not None else shape,
-        dt=dt,
-        speed_bound=speed_bound,
-        stage_cost=stage_cost,
-        tol=tol,
-        max_iterations=max_iterations,
-        collision_resolution=collision_resolution,
-        dtype=dtype,
-        threads=threads,
-    )
+    vf = scenario_value_function(scenario, cells=cells if cells is not None else shape, **params)
     return vf.policy(hold)
 
 
-@PLANS.register("planner")
-def _planner(
-    scenario,
-    *,
-    planner: str = "rrt",
-    execution: str = "open-loop",
-    budget: float = 10.0,
-    iterations: int | None = None,
-    seed: int = 0,
-    dt: float | None = None,
-    tracker: dict[str, Any] | None = None,
-    **planner_params: Any,
-) -> Plan:
-    """A Section II planner's solution, replayed open loop or tracked; the planner's own
-    parameters are checked by the planner registry before it solves."""
-    from wf_mujoco.feedback.planned import planned_plan
-    from wf_mujoco.planning import PLANNERS
-
-    PLANNERS.check(planner, planner_params)
-    return planned_plan(
-        scenario,
-        planner,
-        execution=execution,
-        budget=budget,
-        iterations=iterations,
-        seed=seed,
-        dt=dt,
-        tracker=tracker,
-        **planner_params,
-    )
+@PLANS.register("planner", params_from=((planned_plan, 2),))
+def _planner(scenario, *, planner: str = "rrt", **params: Any) -> Plan:
+    """A Section II planner's solution, replayed open loop or tracked; the parameters
+    that are not the plan's own go to the planner, checked by its registry first."""
+    own, _ = factory_parameters(planned_plan, 2)
+    PLANNERS.check(planner, {k: v for k, v in params.items() if k not in own})
+    return planned_plan(scenario, planner, **params)
 
 
 # The tracker's parameters go to TVLQR, Stanley or pure pursuit, by ``tracker``.

@@ -116,10 +116,11 @@ CREATE TABLE scenarios (
 """
 
 
-def package_versions() -> dict[str, str | None]:
-    """Installed versions of wf_mujoco and its numerical dependencies (None if missing)."""
+def package_versions(names: Iterable[str] = VERSIONED_PACKAGES) -> dict[str, str | None]:
+    """Installed versions of ``names`` (default: wf_mujoco and its numerical dependencies;
+    None where one is missing)."""
     versions: dict[str, str | None] = {}
-    for name in VERSIONED_PACKAGES:
+    for name in names:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:

@@ -17,7 +17,6 @@ import os
 import socket
 import sys
 from collections.abc import Iterable, Mapping
-from importlib import metadata
 from typing import Any
 
 from wf_mujoco.errors import ConfigError, PluginImportError, UnknownNameError, WfError
@@ -38,13 +37,9 @@ class WorkerError(WfError):
 
 def runtime_versions() -> dict[str, str | None]:
     """The versions of :data:`CHECKED_PACKAGES` in this process (None: not installed)."""
-    versions: dict[str, str | None] = {}
-    for name in CHECKED_PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
-    return versions
+    from wf_mujoco.evaluation.store import package_versions
+
+    return package_versions(CHECKED_PACKAGES)
 
 
 def worker_name() -> str:
