@@ -163,3 +163,12 @@ def test_a_scenario_file_names_a_plugin_system_by_reference(tmp_path, monkeypatc
     finally:
         systems.registry.SYSTEMS.unregister("sysplug:Hovercraft")
         sys.modules.pop("sysplug", None)
+
+
+def test_the_tracker_a_plan_picks_checks_its_own_parameters():
+    car, puck = scenarios.load("open-field"), scenarios.load("bug-trap")
+    with pytest.raises(ConfigError, match="'pure-pursuit' has no parameter 'kp'; accepted"):
+        make_plan("tracker", car, kp=1.0)
+    with pytest.raises(ConfigError, match="PurePursuit tracker of 'simple-car' has no .* 'kp'"):
+        make_plan("replanning", car, kp=1.0)
+    assert isinstance(make_plan("tracker", puck, kp=1.5), Plan)

@@ -97,9 +97,10 @@ def _pd(scenario, **params: Any) -> Plan:
 @PLANS.register("tracker", requires=TRACKED, params_from=(PurePursuit, PDTracker))
 def _tracker(scenario, **params: Any) -> Plan:
     """The system's tracker of the grid path: PD for point masses, else pure pursuit."""
-    if "point-mass" in scenario.system.tags:
-        return _pd(scenario, **params)
-    return _pure_pursuit(scenario, **params)
+    # By name, so that the chosen tracker's own parameters are checked.
+    return PLANS.make(
+        "pd" if "point-mass" in scenario.system.tags else "pure-pursuit", scenario, **params
+    )
 
 
 @PLANS.register("open-loop", requires=TRACKED, params_from=(PurePursuit, PDTracker))

@@ -15,6 +15,7 @@ from wf_mujoco.errors import ConfigError, InfeasibleProblemError
 from wf_mujoco.feedback.base import Plan
 from wf_mujoco.feedback.trackers import PDTracker, PurePursuit
 from wf_mujoco.geometry import CollisionChecker, DiscFootprint
+from wf_mujoco.registry import factory_parameters
 
 __all__ = [
     "cruise_speed",
@@ -107,10 +108,19 @@ def system_tracker(scenario, path: np.ndarray, **params: Any) -> Plan:
     pursuit (with :func:`pursuit_defaults`) for ``wheeled`` ones."""
     system = scenario.system
     if "point-mass" in system.tags:
-        return PDTracker(system, path, **params)
-    if "wheeled" in system.tags:
-        return PurePursuit(system, path, **(pursuit_defaults(scenario) | params))
-    raise ConfigError(
-        f"no path tracker for {system.name!r}: it is neither 'wheeled' nor 'point-mass' "
-        f"(its tags: {', '.join(sorted(system.tags)) or 'none'})"
-    )
+        cls, defaults = PDTracker, {}
+    elif "wheeled" in system.tags:
+        cls, defaults = PurePursuit, pursuit_defaults(scenario)
+    else:
+        raise ConfigError(
+            f"no path tracker for {system.name!r}: it is neither 'wheeled' nor 'point-mass' "
+            f"(its tags: {', '.join(sorted(system.tags)) or 'none'})"
+        )
+    accepted, _ = factory_parameters(cls, 2)  # after (system, path)
+    for key in params:
+        if key not in accepted:
+            raise ConfigError(
+                f"the {cls.__name__} tracker of {system.name!r} has no parameter {key!r}; "
+                f"accepted parameters: {', '.join(sorted(accepted))}"
+            )
+    return cls(system, path, **(defaults | params))
