@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from wf_mujoco import cli, scenarios
 
 
@@ -114,3 +116,48 @@ def test_unknown_mismatch_and_plan_are_one_line_errors(capsys):
     assert "unknown mismatch 'mass'" in err and "mass_scale" in err
     assert cli.main(["rollout", "bug-trap", "--plan", "magic"]) == 2
     assert "tracker" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kind", ["plans", "filters", "planners", "systems", "mismatch"])
+def test_registry_lists_show_every_name_with_parameters_and_needs(kind, capsys):
+    assert cli.main([kind, "list", "--json"]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    names = {r["name"] for r in rows}
+    expected = {
+        "plans": {"tracker", "value-iteration", "localize"},
+        "filters": {"kalman", "ukf", "particle"},
+        "planners": {"rrt", "sst", "lattice"},
+        "systems": {"dubins", "lander", "diff-drive"},
+        "mismatch": {"mass_scale", "thrust_scale"},
+    }[kind]
+    assert expected <= names
+    by_name = {r["name"]: r for r in rows}
+    if kind == "plans":
+        assert by_name["pd"]["requires"] == ["point-mass"]
+        assert by_name["pd"]["parameters"] == {"kp": 1.0, "kd": 1.8, "speed": 0.8, "lookahead": 0.5}
+    if kind == "systems":
+        assert (
+            "thrusters" in by_name["lander"]["tags"]
+            and "reverses" in by_name["reeds-shepp"]["tags"]
+        )
+    if kind == "mismatch":
+        assert by_name["thrust_scale"]["requires"] == ["thrusters"]
+    assert cli.main([kind, "list"]) == 0
+    text = capsys.readouterr().out
+    assert all(name in text for name in expected)
+
+
+def test_plan_and_filter_parameters_from_the_command_line(capsys):
+    args = ["rollout", "bug-trap", "--plan", "pd", "--plan-param", "kp=1.5", "--json"]
+    assert (
+        cli.main(
+            [*args, "--horizon", "2", "--filter", "kalman", "--filter-param", "accel_sigma=0.2"]
+        )
+        == 0
+    )
+    assert '"steps": 40' in capsys.readouterr().out
+    assert cli.main(["rollout", "bug-trap", "--plan", "pd", "--plan-param", "gain=3"]) == 2
+    err = capsys.readouterr().err
+    assert "plan 'pd' has no parameter 'gain'; accepted parameters: kd, kp, lookahead, speed" in err
+    assert cli.main(["rollout", "bug-trap", "--plan-param", "kp"]) == 2
+    assert "write KEY=VALUE" in capsys.readouterr().err

@@ -169,6 +169,6 @@ def test_the_tracker_a_plan_picks_checks_its_own_parameters():
     car, puck = scenarios.load("open-field"), scenarios.load("bug-trap")
     with pytest.raises(ConfigError, match="'pure-pursuit' has no parameter 'kp'; accepted"):
         make_plan("tracker", car, kp=1.0)
-    with pytest.raises(ConfigError, match="PurePursuit tracker of 'simple-car' has no .* 'kp'"):
+    with pytest.raises(ConfigError, match=r"PurePursuit tracker of 'simple-car' has no .* 'kp'"):
         make_plan("replanning", car, kp=1.0)
     assert isinstance(make_plan("tracker", puck, kp=1.5), Plan)
