@@ -430,6 +430,30 @@ class Registry:
         entry.check(params or {}, self.kind)
         return entry
 
+    def check_for(
+        self,
+        name: str,
+        system: Any,
+        params: Mapping[str, Any] | None = None,
+        *,
+        verb: str = "serve",
+        instead: str = "",
+    ) -> Entry:
+        """The entry of ``name`` after checking ``params`` and that its requirements hold
+        for ``system``'s tags: a one-line ConfigError naming the missing tags otherwise
+        (``"plan 'pd' cannot drive 'dubins': it needs point-mass, and ..."``), ending
+        with ``instead`` (what to use)."""
+        entry = self.check(name, params)
+        missing = entry.missing(system.tags)
+        if missing:
+            has = ", ".join(sorted(system.tags)) or "no tags"
+            raise ConfigError(
+                f"{self.kind} {name!r} cannot {verb} {system.name!r}: it needs "
+                f"{' and '.join(missing)}, and {system.name!r} has {has}"
+                + (f"; {instead}" if instead else "")
+            )
+        return entry
+
     def supports(self, name: str, tags: Iterable[str]) -> bool:
         """Whether ``name`` can be built for a system with ``tags``."""
         return self.get(name).supports(tags)

@@ -300,15 +300,9 @@ def resolve_filter(name: str, system) -> str:
 def check_filter(name: str, system, params: Mapping[str, Any] | None = None) -> Entry:
     """ConfigError (one line) unless filter ``name`` exists, takes ``params`` and works for
     ``system``; nothing is built."""
-    entry = FILTERS.check(name, params)
-    missing = entry.missing(system.tags)
-    if missing:
-        raise ConfigError(
-            f"filter {name!r} cannot estimate {system.name!r}: it needs "
-            f"{' and '.join(missing)}, and {system.name!r} has "
-            f"{', '.join(sorted(system.tags)) or 'no tags'}; use 'auto', 'ukf' or 'perfect'"
-        )
-    return entry
+    return FILTERS.check_for(
+        name, system, params, verb="estimate", instead="use 'auto', 'ukf' or 'perfect'"
+    )
 
 
 def make_filter(name: str, world, **params: Any) -> Filter:

@@ -318,15 +318,13 @@ def plan_supports(name: str, system) -> bool:
 def check_plan(name: str, system, params: dict[str, Any] | None = None) -> Entry:
     """ConfigError (one line) unless plan ``name`` exists, takes ``params`` and can drive
     ``system``; nothing is built."""
-    entry = PLANS.check(name, params)
-    missing = entry.missing(system.tags)
-    if missing:
-        raise ConfigError(
-            f"plan {name!r} cannot drive {system.name!r}: it needs {' and '.join(missing)}, "
-            f"and {system.name!r} has {', '.join(sorted(system.tags)) or 'no tags'}; "
-            "use 'tracker', which picks the system's tracker"
-        )
-    return entry
+    return PLANS.check_for(
+        name,
+        system,
+        params,
+        verb="drive",
+        instead="use 'tracker', which picks the system's tracker",
+    )
 
 
 def make_plan(name: str, scenario, **params: Any) -> Plan:

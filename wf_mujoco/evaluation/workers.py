@@ -44,14 +44,15 @@ def runtime_versions() -> dict[str, str | None]:
 
 def worker_name() -> str:
     """How messages name this process: its Dask worker address, else ``host pid N``."""
+    address = None
     if "distributed" in sys.modules:  # never import Dask into a pool worker for this
         try:
             from distributed import get_worker
 
-            return str(get_worker().address)
-        except (ImportError, ValueError):
-            pass
-    return f"{socket.gethostname()} pid {os.getpid()}"
+            address = str(get_worker().address)
+        except (ImportError, ValueError):  # not inside a Dask worker
+            address = None
+    return address or f"{socket.gethostname()} pid {os.getpid()}"
 
 
 def _registries() -> dict[str, Registry]:
