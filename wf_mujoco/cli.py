@@ -146,7 +146,10 @@ def _parser() -> argparse.ArgumentParser:
     srep.add_argument("--out", required=True, help="output directory")
     srep.add_argument("--no-videos", action="store_true", help="skip the re-simulated videos")
     srep.add_argument("--ompl", help="also write OMPL's benchmark log (Planner Arena)")
-    sexp = suite.add_parser("export", help="export the rollouts as CSV or Parquet")
+    sexp = suite.add_parser(
+        "export",
+        help="export the rollouts, typed, as CSV (with its .schema.json) or Parquet",
+    )
     sexp.add_argument("db")
     fmt = sexp.add_mutually_exclusive_group(required=True)
     fmt.add_argument("--csv")
@@ -342,11 +345,7 @@ def _suite_run(args: argparse.Namespace) -> None:
         progress=not args.no_progress,
         worker_timeout=args.worker_timeout,
     )
-    share = stats.storage_seconds / stats.seconds if stats.seconds else 0.0
-    print(
-        f"{spec.name}: {stats.written} rollouts in {stats.seconds:.1f} s "
-        f"(storage {100 * share:.1f} %) into {args.db}"
-    )
+    print(stats.summary(spec.name, args.db))
     if stats.interrupted:
         print("interrupted: what finished is kept; run the same command again to resume")
         raise KeyboardInterrupt
@@ -374,12 +373,16 @@ def _suite_report(args: argparse.Namespace) -> None:
 
 
 def _suite_export(args: argparse.Namespace) -> None:
+    from wf_mujoco.evaluation.store import EXPORT_SCHEMA_VERSION, csv_schema_path
+
     with _existing_db(args.db) as store:
         if args.csv:
-            store.export_csv(args.csv)
+            rows = store.export_csv(args.csv)
+            wrote = f"{args.csv} and its column types to {csv_schema_path(args.csv)}"
         else:
-            store.export_parquet(args.parquet)
-    print(f"wrote {args.csv or args.parquet}")
+            rows = store.export_parquet(args.parquet)
+            wrote = args.parquet
+    print(f"wrote {rows} rows to {wrote} (export schema {EXPORT_SCHEMA_VERSION})")
 
 
 def _scenarios_list(args: argparse.Namespace) -> None:

@@ -202,12 +202,40 @@ def _error_row(base: dict, index: int, seed: int, reason: str, wall: float) -> d
 
 @dataclass
 class RunStats:
-    """What a run did: rollouts written, seconds in total and in storage."""
+    """What a run did.
+
+    Attributes:
+        ran: rollouts this run ran (and offered to the store).
+        written: rows this run inserted (the sum of :meth:`ResultStore.write`); fewer than
+            ``ran`` where another process stored the same rollouts first.
+        seconds, storage_seconds: s in total and in ``ResultStore.write``.
+        interrupted: stopped by Ctrl-C.
+    """
 
     written: int = 0
     seconds: float = 0.0
     storage_seconds: float = 0.0
     interrupted: bool = False
+    ran: int = 0
+
+    @property
+    def already_stored(self) -> int:
+        """Rollouts this run ran whose rows another process had stored first (kept, not
+        replaced)."""
+        return self.ran - self.written
+
+    def summary(self, name: str, db: str | Path) -> str:
+        """One line for the end of a run, e.g. ``quick: 216 rollouts run in 80.2 s (storage
+        0.3 %), 216 new rows in results.db``; rollouts another process stored first are
+        named: ``..., 0 new rows in results.db (216 already stored by another process)``."""
+        share = self.storage_seconds / self.seconds if self.seconds else 0.0
+        line = (
+            f"{name}: {self.ran} rollouts run in {self.seconds:.1f} s "
+            f"(storage {100 * share:.1f} %), {self.written} new rows in {db}"
+        )
+        if self.already_stored:
+            line += f" ({self.already_stored} already stored by another process)"
+        return line
 
 
 def run_suite(
@@ -266,9 +294,9 @@ def run_suite(
         try:
             for rows in results:
                 ts = time.perf_counter()
-                store.write(rows)
+                stats.written += store.write(rows)  # rows new: another process may race
                 stats.storage_seconds += time.perf_counter() - ts
-                stats.written += len(rows)
+                stats.ran += len(rows)
                 bar.update(len(rows))
         except KeyboardInterrupt:
             stats.interrupted = True

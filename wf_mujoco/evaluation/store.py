@@ -10,8 +10,8 @@ after a crash) keeps its first row. Rows follow :data:`~.records.ROW_KEYS`::
             spec.name, spec.text, spec.hash, expected_total=spec.total, scenarios=spec.sources
         )
         skip = store.done()  # (cell, index) of the rollouts already run
-        store.write(rows)  # the rows of one finished task, in one transaction
-        store.export_csv("results.csv")
+        store.write(rows)  # the rows of one finished task, in one transaction → rows new
+        store.export_csv("results.csv")  # and results.schema.json: EXPORT_COLUMNS
         spec = store.suite_spec()  # the suite again, from the file alone
 
 Besides the suite (table ``suite``) and the rows (``rollouts``), the table ``scenarios``
@@ -33,6 +33,7 @@ import socket
 import sqlite3
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
@@ -69,6 +70,111 @@ _FILTER_KEYS = ("cell", *CELL_KEYS, "status")
 _INT64_MAX = 2**63 - 1
 
 _COLUMNS = ", ".join(f'"{k}"' for k in ROW_KEYS)
+
+EXPORT_SCHEMA_VERSION = 1
+"""Version of the exports' column schema (:data:`EXPORT_COLUMNS`), written as
+``wf_mujoco.schema_version`` in a Parquet file's metadata and as ``schema_version`` in a
+CSV file's ``.schema.json``. It changes when a column is added, removed or retyped.
+(Exports without it predate the typed schema: nulls as NaN, booleans as floats.)"""
+
+BOOLEAN_METRICS = ("success", "collided")
+"""The metrics that are 0 or 1 (:data:`~.records.METRICS`), exported as bool."""
+
+COUNT_METRICS = ("constraint_violations",)
+"""The metrics that count something, exported as int64."""
+
+EXPORT_TYPES = ("string", "int64", "float64", "bool")
+
+_NOT_NULL = frozenset({"cell", "index", "status"})
+
+
+@dataclass(frozen=True)
+class ExportColumn:
+    """A column of the exports: its name (a key of ROW_KEYS), type (one of
+    :data:`EXPORT_TYPES`) and whether it may hold nulls."""
+
+    name: str
+    type: str
+    nullable: bool
+
+    def __post_init__(self) -> None:
+        if self.type not in EXPORT_TYPES:
+            raise ValueError(f"column {self.name!r}: type {self.type!r} not in {EXPORT_TYPES}")
+
+
+def _export_type(key: str) -> str:
+    if key in BOOLEAN_METRICS:
+        return "bool"
+    if key in _INTEGER or key in COUNT_METRICS:
+        return "int64"
+    if key in _REAL:
+        return "float64"
+    return "string"  # text, and mismatch_values as JSON
+
+
+EXPORT_COLUMNS = tuple(ExportColumn(k, _export_type(k), k not in _NOT_NULL) for k in ROW_KEYS)
+"""The columns of the CSV and Parquet exports, in ROW_KEYS order. Nullable are all but
+``cell``, ``index`` and ``status``: a metric that does not apply (or that the suite did
+not ask for), a rollout without mismatch (``magnitude``), a trajectory not kept, an empty
+``reason``."""
+
+_PANDAS = {"string": "string", "int64": "Int64", "float64": "float64", "bool": "boolean"}
+_DUCKDB = {"string": "VARCHAR", "int64": "BIGINT", "float64": "DOUBLE", "bool": "BOOLEAN"}
+
+
+def export_schema() -> dict[str, Any]:
+    """The exports' schema as JSON data: ``schema_version`` and ``columns``, each with its
+    ``name``, ``type``, ``nullable`` and the matching ``pandas`` dtype and ``duckdb`` type
+    (what a CSV file's ``.schema.json`` holds, with provenance and the row count)."""
+    return {
+        "schema_version": EXPORT_SCHEMA_VERSION,
+        "columns": [
+            {
+                "name": c.name,
+                "type": c.type,
+                "nullable": c.nullable,
+                "pandas": _PANDAS[c.type] if c.nullable else c.type,
+                "duckdb": _DUCKDB[c.type],
+            }
+            for c in EXPORT_COLUMNS
+        ],
+    }
+
+
+def csv_schema_path(path: str | os.PathLike[str]) -> Path:
+    """Where :meth:`ResultStore.export_csv` writes the schema of the CSV file ``path``:
+    beside it, ``<stem>.schema.json`` (``results.csv`` → ``results.schema.json``)."""
+    path = Path(path)
+    return path.with_name(f"{path.stem if path.suffix else path.name}.schema.json")
+
+
+def _export_value(column: ExportColumn, value: Any, row: Mapping[str, Any]) -> Any:
+    """One stored SQL value as the export's Python value (None for null)."""
+    if value is None or (value == "" and column.nullable):
+        return None
+    kind = column.type
+    if kind == "string":
+        return str(value)
+    if kind == "float64":
+        return float(value)
+    if kind == "bool" and value in (0, 1):
+        return bool(value)
+    if kind == "int64" and float(value).is_integer():
+        return int(value)
+    raise ConfigError(
+        f"row {row['cell']!r} #{row['index']}: {column.name} = {value!r} cannot be exported as "
+        f"{kind} ({'0 or 1' if kind == 'bool' else 'a whole number'}, or NaN where it does "
+        "not apply)"
+    )
+
+
+def _csv_field(value: Any) -> Any:
+    """A CSV field: empty for null, true/false for a bool, repr for a float."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return value
 
 
 def _column_sql(key: str) -> str:
@@ -371,7 +477,9 @@ class ResultStore:
     def write(self, rows: Iterable[dict[str, Any]]) -> int:
         """Store rows in one transaction; a (cell, index) already stored is skipped.
 
-        Every row is checked before any is written. Returns the number of rows stored.
+        Every row is checked before any is written. Returns the number of rows this call
+        inserted: a row whose (cell, index) was already stored, by this process or another
+        one, is not counted.
         """
         values = [self._encode(row) for row in rows]
         if not values:
@@ -432,17 +540,61 @@ class ResultStore:
 
     # -- export ---------------------------------------------------------------------------
 
-    def export_csv(self, path: str | os.PathLike[str]) -> None:
-        """Write every row to a CSV file with header ROW_KEYS (mismatch_values as JSON)."""
-        with open(path, "w", newline="", encoding="utf-8") as f:
-            writer = csv.writer(f)
-            writer.writerow(ROW_KEYS)
-            for row in self._iter_rows():
-                row["mismatch_values"] = json.dumps(row["mismatch_values"])
-                writer.writerow("" if row[k] is None else row[k] for k in ROW_KEYS)
+    def export_csv(self, path: str | os.PathLike[str]) -> int:
+        """Write every row to a CSV file typed by :data:`EXPORT_COLUMNS`; return the row count.
 
-    def export_parquet(self, path: str | os.PathLike[str]) -> None:
-        """Write every row to a parquet file with columns ROW_KEYS (mismatch_values as JSON).
+        One header line of the column names, then one line per rollout ordered by
+        (cell, index). A null (a metric that does not apply, a missing magnitude, an empty
+        string) is an empty field, never ``nan``; a bool is ``true`` or ``false``; an int64
+        is written without a decimal point; ``mismatch_values`` is JSON. Beside the file,
+        :func:`csv_schema_path` (``results.csv`` → ``results.schema.json``) holds the
+        schema version and every column's type (:func:`export_schema`), with the
+        matching pandas dtype and DuckDB type, so each reader types the columns alike::
+
+            schema = json.loads(csv_schema_path("results.csv").read_text())
+            dtype = {c["name"]: c["pandas"] for c in schema["columns"]}
+            pd.read_csv("results.csv", dtype=dtype, keep_default_na=False, na_values=[""])
+            duckdb.read_csv("results.csv")  # types auto-detected; or columns=, from "duckdb"
+            pyarrow.csv.read_csv(  # strings_can_be_null: an empty string field is null
+                "results.csv",
+                convert_options=pyarrow.csv.ConvertOptions(
+                    null_values=[""], strings_can_be_null=True, column_types=...
+                ),
+            )
+
+        (pandas' default NA strings would also read a plan named ``NA`` as null, hence
+        ``keep_default_na=False``.)
+        """
+        path = Path(path)
+        count = 0
+        with open(path, "w", newline="", encoding="utf-8") as f:
+            writer = csv.writer(f, lineterminator="\n")
+            writer.writerow(ROW_KEYS)
+            for row in self._export_rows():
+                writer.writerow(_csv_field(row[k]) for k in ROW_KEYS)
+                count += 1
+        provenance = self._export_provenance()
+        schema = {
+            "schema_version": EXPORT_SCHEMA_VERSION,
+            "wf_mujoco_version": provenance["version"],
+            "suite": provenance["suite"],
+            "spec_hash": provenance["spec_hash"],
+            "rows": count,
+            "csv": {"delimiter": ",", "header": True, "null": "", "true": "true", "false": "false"},
+            "columns": export_schema()["columns"],
+        }
+        csv_schema_path(path).write_text(json.dumps(schema, indent=2) + "\n", encoding="utf-8")
+        return count
+
+    def export_parquet(self, path: str | os.PathLike[str]) -> int:
+        """Write every row to a Parquet file typed by :data:`EXPORT_COLUMNS`; return the
+        row count.
+
+        Written through pyarrow with an explicit schema: string, int64, float64 and bool
+        columns, nulls as nulls (never NaN) where a metric does not apply or a field is
+        empty, ``mismatch_values`` as JSON. The file's key-value metadata holds
+        ``wf_mujoco.schema_version`` (:data:`EXPORT_SCHEMA_VERSION`), ``wf_mujoco.version``
+        and the suite's ``wf_mujoco.suite`` and ``wf_mujoco.spec_hash``.
 
         Needs the optional dependency pyarrow.
         """
@@ -453,17 +605,38 @@ class ResultStore:
             raise ConfigError(
                 "parquet export needs pyarrow: pip install 'wf_mujoco[parquet]'"
             ) from exc
-        types = {
-            k: pa.float64() if k in _REAL else pa.int64() if k in _INTEGER else pa.string()
-            for k in ROW_KEYS
-        }
+        arrow = {"string": pa.string(), "int64": pa.int64(), "float64": pa.float64()}
+        arrow["bool"] = pa.bool_()
+        fields = [pa.field(c.name, arrow[c.type], nullable=c.nullable) for c in EXPORT_COLUMNS]
+        metadata = {"wf_mujoco.schema_version": str(EXPORT_SCHEMA_VERSION)}
+        for key, value in self._export_provenance().items():
+            if value is not None:
+                metadata[f"wf_mujoco.{key}"] = str(value)
+        schema = pa.schema(fields, metadata=metadata)
         columns: dict[str, list[Any]] = {k: [] for k in ROW_KEYS}
-        for row in self._iter_rows():
-            row["mismatch_values"] = json.dumps(row["mismatch_values"])
+        for row in self._export_rows():
             for k in ROW_KEYS:
                 columns[k].append(row[k])
-        schema = pa.schema([(k, types[k]) for k in ROW_KEYS])
         pq.write_table(pa.table(columns, schema=schema), path)
+        return len(columns["cell"])
+
+    def _export_provenance(self) -> dict[str, str | None]:
+        """This wf_mujoco's version and the suite's name and spec hash (None before one)."""
+        suite = self._conn.execute("SELECT name, spec_hash FROM suite").fetchone()
+        name, spec_hash = suite if suite is not None else (None, None)
+        return {
+            "version": package_versions(["wf_mujoco"])["wf_mujoco"],
+            "suite": name,
+            "spec_hash": spec_hash,
+        }
+
+    def _export_rows(self) -> Iterator[dict[str, Any]]:
+        """Stored rows ordered by (cell, index) as the exports' Python values: None for
+        null, bool, int, float, str (:data:`EXPORT_COLUMNS`)."""
+        cursor = self._conn.execute(f'SELECT {_COLUMNS} FROM rollouts ORDER BY cell, "index"')
+        for values in cursor:
+            row = dict(zip(ROW_KEYS, values, strict=True))
+            yield {c.name: _export_value(c, row[c.name], row) for c in EXPORT_COLUMNS}
 
     # -- row encoding ---------------------------------------------------------------------
 
