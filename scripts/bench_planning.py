@@ -38,7 +38,7 @@ from wf_mujoco import scenarios, systems
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.geometry import GoalRegion
 from wf_mujoco.planning.base import Budget, PlanningProblem, replay
-from wf_mujoco.planning.ompl_log import run_record, write_planning_log
+from wf_mujoco.planning.ompl_log import cpu_info, run_record, write_planning_log
 from wf_mujoco.planning.registry import make_planner
 from wf_mujoco.planning.rrt import StateSampler
 from wf_mujoco.systems.base import Ops, System
@@ -387,13 +387,25 @@ def main(argv: list[str] | None = None) -> dict:
             else bool(ratio <= 0.5 and ours["success"] >= theirs["success"]),
         }
         if args.ompl_log:
+            # a planner's runs are in seed order; OMPL's own sampler has one global seed
             write_planning_log(
                 Path(args.ompl_log) / f"{name}.log",
                 name,
-                {f"wf_mujoco-{k}" if k in args.planners else k: v for k, v in runs.items()},
+                {
+                    f"wf_mujoco-{k}" if k in args.planners else k: [
+                        {**r, "seed": s} for r, s in zip(v, seeds, strict=True)
+                    ]
+                    for k, v in runs.items()
+                },
                 time_limit=args.budget,
                 seed=args.seed,
-                experiment_info={"problem": name, "system": sc.system.name, "runs": args.seeds},
+                experiment_info={
+                    "problem": name,
+                    "system": sc.system.name,
+                    "runs": args.seeds,
+                    **({"ompl_rng_seed": args.seed + 1} if use_ompl else {}),
+                },
+                cpu=cpu_info(),
             )
     if args.json:
         print(json.dumps(out, indent=2))

@@ -429,16 +429,21 @@ def _float(value: object) -> float:
 # --- OMPL benchmark log ----------------------------------------------------------------
 
 OMPL_RUN_PROPERTIES = (
-    ("success", "BOOLEAN"),
-    ("status", "ENUM"),
-    ("collided", "BOOLEAN"),
+    ("solved", "BOOLEAN"),
     ("time", "REAL"),
+    ("status", "ENUM"),
+    ("seed", "INTEGER"),
+    ("success", "BOOLEAN"),
+    ("collided", "BOOLEAN"),
     ("final_error", "REAL"),
     ("path_length", "REAL"),
     ("control_effort", "REAL"),
     ("steps", "INTEGER"),
 )
-"""The properties of each run (rollout) in the OMPL log, as ``(name, SQL type)``."""
+"""The properties of each run (rollout) in the OMPL log, as ``(name, SQL type)``:
+``solved`` and ``time`` are what Planner Arena's views average, ``seed`` is the
+rollout's world seed (the rollout re-simulates from it), ``success`` the suite's name
+for ``solved``."""
 
 
 def write_ompl_benchmark_log(
@@ -448,28 +453,39 @@ def write_ompl_benchmark_log(
     suite_name: str,
     experiment_info: Mapping[str, object] | None = None,
     setup: str | None = None,
-    control_period: float | None = None,
+    control_period: float | Mapping[str, float] | None = None,
+    horizon: float | Mapping[str, float] | None = None,
     seed: int = 0,
+    runs_per_planner: int | None = None,
     host: str | None = None,
     start_time: datetime.datetime | None = None,
+    cpu: str | None = None,
 ) -> Path:
-    """Write ``rows`` as an OMPL benchmark log, for ``ompl_benchmark_statistics.py``.
+    """Write ``rows`` as an OMPL benchmark log, for ``ompl.tools.readBenchmarkLog``.
 
     Each cell (scenario, plan, filter, mismatch, distribution, magnitude) is a "planner"
     named ``plan[filter] eps=ε`` (prefixed with the scenario and suffixed with
     ``mismatch/distribution`` when the rows hold several), its cell fields are its common
     properties, and each rollout is a run with :data:`OMPL_RUN_PROPERTIES`; ``status`` is
-    an enum over ``STATUSES``. ``time`` is ``time_to_goal``, or ``steps ·
-    control_period`` for a rollout that did not reach the goal (empty without
-    ``control_period``). NaN and infinite values are written empty (SQL NULL).
+    an enum over ``STATUSES``. ``solved`` is ``success``. ``time`` is the simulated time
+    the rollout used, as OMPL records a run's time: ``time_to_goal`` when it reached the
+    goal, else ``steps · control_period`` (the horizon for a time-out); a rollout with no
+    recorded step (one that raised) is charged the whole ``horizon``. ``time`` is empty
+    only where those are not given. NaN and infinite values are written empty (SQL NULL).
 
     Args:
         experiment_info: experiment properties (name → bool/int/float/str), which become
             columns of Planner Arena's experiments table; names are made SQL identifiers.
         setup: text of the experiment's setup block (e.g. the suite's specification);
             ``experiment_info`` as ``name = value`` lines when omitted.
+        control_period: seconds per control: one for every row, or scenario → seconds.
+        horizon: the longest a rollout may run [s], its budget: one, or scenario →
+            seconds. The header's time limit is the largest; without ``horizon`` the
+            longest ``time`` stands in for it.
         seed: the suite's seed, written as the experiment's random seed.
+        runs_per_planner: the rollouts per cell; the most rows of a cell by default.
         host, start_time: where and when the suite ran; this machine and now by default.
+        cpu: text of the CPU block (see :func:`wf_mujoco.planning.ompl_log.cpu_info`).
     """
     rows = list(rows)
     if not rows:
@@ -481,21 +497,27 @@ def write_ompl_benchmark_log(
     keys = sorted(cells, key=lambda k: (*map(str, k[:5]), float(k[5])))
     several_scenarios = len({k[0] for k in keys}) > 1
     several_mismatches = len({(k[0], k[3], k[4]) for k in keys}) > len({k[0] for k in keys})
-    runs = [_ompl_run(r, control_period) for r in rows]
-    times = [t for t in (run[3] for run in runs) if isinstance(t, float) and math.isfinite(t)]
+    runs = [
+        _ompl_run(r, _of(control_period, r["scenario"]), _of(horizon, r["scenario"])) for r in rows
+    ]
+    limits = [_of(horizon, s) for s in {r["scenario"] for r in rows}]
+    if any(t is not None for t in limits):
+        time_limit = max(t for t in limits if t is not None)
+    else:  # the longest rollout stands in for the budget
+        time_limit = max((t for t in (run[1] for run in runs) if t is not None), default=0.0)
     out = log_header(
         suite_name,
         info,
         statuses=STATUSES,
         planners=len(keys),
-        runs_per_planner=max(len(v) for v in cells.values()),
-        # the longest rollout stands in for the time limit, which suites do not have
-        time_limit=max(times, default=0.0),
+        runs_per_planner=runs_per_planner or max(len(v) for v in cells.values()),
+        time_limit=time_limit,
         total_time=float(np.nansum([_float(r.get("wall_time")) for r in rows])),
         seed=seed,
         setup=setup,
         host=host,
         start_time=start_time,
+        cpu=cpu,
     )
     index = {id(r): i for i, r in enumerate(rows)}
     for key in keys:
@@ -511,19 +533,33 @@ def write_ompl_benchmark_log(
     return save_log(path, out)
 
 
-def _ompl_run(row: Mapping, control_period: float | None) -> list[object]:
+def _of(value: float | Mapping[str, float] | None, scenario: str) -> float | None:
+    """``value`` for ``scenario``: the one number, its entry (None where it has none)."""
+    if isinstance(value, Mapping):
+        value = value.get(scenario)
+    return None if value is None else float(value)
+
+
+def _ompl_run(row: Mapping, control_period: float | None, horizon: float | None) -> list:
     """The values of :data:`OMPL_RUN_PROPERTIES` of one rollout (None for no value)."""
+    success = _float(row.get("success")) == 1.0
     collided = _float(row.get("collided"))
-    time = _float(row.get("time_to_goal"))
     steps = row.get("steps")
-    if math.isnan(time) and control_period is not None and steps is not None:
-        time = int(steps) * float(control_period)
+    time: float | None = _float(row.get("time_to_goal"))
+    if not success or not math.isfinite(time):
+        if steps and control_period is not None:
+            time = int(steps) * control_period
+        else:
+            time = horizon
     status = row.get("status")
+    seed = row.get("seed")
     return [
-        _float(row.get("success")) == 1.0,
-        STATUSES.index(status) if status in STATUSES else None,
-        None if math.isnan(collided) else collided == 1.0,
+        success,
         time,
+        STATUSES.index(status) if status in STATUSES else None,
+        None if seed is None else int(seed),
+        success,
+        None if math.isnan(collided) else collided == 1.0,
         _float(row.get("final_error")),
         _float(row.get("path_length")),
         _float(row.get("control_effort")),

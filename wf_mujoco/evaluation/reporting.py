@@ -2,16 +2,19 @@
 
 For each (scenario, plan), the worst rollout (largest final error; failures first) and a
 typical one (the median final error) are re-simulated from their recorded seeds alone,
-checked to reproduce the stored metrics, and rendered; the report lists them.
+checked to reproduce the stored metrics, and rendered; the report lists them. With
+``ompl``, the suite is also written as an OMPL benchmark log (:func:`write_suite_ompl_log`).
 """
 
 from __future__ import annotations
 
+import datetime
 import math
 from pathlib import Path
 
 from wf_mujoco.evaluation.report import write_ompl_benchmark_log, write_report
 from wf_mujoco.evaluation.store import ResultStore
+from wf_mujoco.planning.ompl_log import cpu_info
 
 
 def pick_videos(rows: list[dict]) -> dict[str, dict]:
@@ -76,5 +79,44 @@ def report_suite(
     for name in links.values():
         files[name] = out / name
     if ompl:
-        files["ompl"] = write_ompl_benchmark_log(rows, ompl, suite_name=info["name"])
+        files["ompl"] = write_suite_ompl_log(store, ompl, rows=rows)
     return files
+
+
+def write_suite_ompl_log(
+    store: ResultStore, path: str | Path, *, rows: list[dict] | None = None
+) -> Path:
+    """Write the suite in ``store`` as an OMPL benchmark log at ``path``; returns it.
+
+    From the database alone: the time limit is the suite's horizon (each scenario's own
+    where the suite sets none; the largest of them), a rollout's time is charged in its
+    scenario's control periods, the seed is the suite's seed and each run's ``seed`` its
+    world seed; the setup block is the suite's specification, and the host, CPU block
+    and date are the machine and time the suite was started on.
+    """
+    info = store.suite_info()
+    spec = store.suite_spec()
+    rows = store.rows() if rows is None else rows
+    worlds = {name: spec.scenario(name).true_world for name in {r["scenario"] for r in rows}}
+    machine = info.get("machine") or {}
+    return write_ompl_benchmark_log(
+        rows,
+        path,
+        suite_name=info["name"],
+        setup=info["spec_text"],
+        control_period={name: w.control_period for name, w in worlds.items()},
+        horizon={name: spec.horizon or w.horizon for name, w in worlds.items()},
+        seed=spec.seed,
+        runs_per_planner=spec.rollouts,
+        host=machine.get("hostname"),
+        start_time=_started(info.get("created")),
+        cpu=cpu_info(machine) if machine else None,
+    )
+
+
+def _started(created: str | None) -> datetime.datetime | None:
+    """When the suite was started (the store's ISO time, UTC), or None if unknown."""
+    try:
+        return datetime.datetime.fromisoformat(created) if created else None
+    except ValueError:
+        return None

@@ -1,18 +1,27 @@
 """OMPL benchmark logs: the text format, and planner runs written in it.
 
 The format is the one OMPL's ``Benchmark::saveResultsToStream`` writes and
-``ompl_benchmark_statistics.py`` (hence Planner Arena) reads. The format helpers here —
-value formatting, SQL names and types, the header and the planner blocks — are shared
-with :func:`wf_mujoco.evaluation.report.write_ompl_benchmark_log`, which writes suites
-(each cell a planner). :func:`write_planning_log` writes planner runs: each planner is a
+``ompl.tools.readBenchmarkLog`` (``ompl_benchmark_statistics.py``, hence Planner Arena)
+reads. The format helpers here — value formatting, SQL names and types, the header and
+the planner blocks — are shared with
+:func:`wf_mujoco.evaluation.report.write_ompl_benchmark_log`, which writes suites (each
+cell a planner). :func:`write_planning_log` writes planner runs: each planner is a
 planner and each run one ``solve`` call, with :data:`RUN_PROPERTIES`; ``status`` is an
 enum over the Solution statuses.
+
+Planner Arena's views (``computeViews``: ``bestPlannerConfigsPerExperiment`` and
+``bestPlannerConfigs``) average the run properties ``solved`` and ``time``, so both
+writers give every run both. ``time`` is the time the run used, as OMPL records it (for
+a run its budget stopped, about the header's time limit); it is empty only where a
+caller gives the suite writer neither a control period nor a horizon.
 """
 
 from __future__ import annotations
 
 import datetime
 import math
+import os
+import platform
 import re
 import socket
 from collections.abc import Mapping, Sequence
@@ -26,6 +35,7 @@ from wf_mujoco.planning.base import STATUSES, Solution
 __all__ = [
     "OMPL_EXPERIMENT_COLUMNS",
     "RUN_PROPERTIES",
+    "cpu_info",
     "experiment_properties",
     "log_header",
     "ompl_value",
@@ -123,6 +133,31 @@ def experiment_properties(
     return info
 
 
+def cpu_info(machine: Mapping[str, object] | None = None) -> str:
+    """The text of a log's CPU block (the experiments table's ``cpuinfo``): ``name = value``
+    lines of ``machine``, or of this machine (CPU model, cores, platform) when None."""
+    if machine is None:
+        machine = {
+            "cpu": _cpu_model() or platform.processor() or platform.machine(),
+            "cpu_count": os.cpu_count(),
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+        }
+    return "".join(f"{k} = {' '.join(str(v).split())}\n" for k, v in machine.items())
+
+
+def _cpu_model() -> str | None:
+    """The CPU's model name from ``/proc/cpuinfo`` (Linux), or None."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.partition(":")[2].strip() or None
+    except OSError:
+        pass
+    return None
+
+
 def log_header(
     experiment: str,
     properties: Mapping[str, object],
@@ -136,6 +171,8 @@ def log_header(
     setup: str | None = None,
     host: str | None = None,
     start_time: datetime.datetime | None = None,
+    cpu: str | None = None,
+    memory_limit: float = 0.0,
 ) -> list[str]:
     """The lines of a log before its planner blocks.
 
@@ -145,11 +182,14 @@ def log_header(
         statuses: the values of the one enum, ``status``.
         planners: how many planner blocks follow.
         runs_per_planner: the largest number of runs of a planner.
-        time_limit: seconds allowed per run.
+        time_limit: seconds allowed per run (the budget).
         total_time: seconds spent collecting the data.
         seed: the benchmark's random seed.
         setup: text of the setup block; ``properties`` as ``name = value`` lines when None.
         host, start_time: where and when it ran; this machine and now by default.
+        cpu: text of the CPU block (the optional one after the setup block, e.g.
+            :func:`cpu_info`); none when None.
+        memory_limit: MB allowed per run; 0 for none.
     """
     start = start_time or datetime.datetime.now()
     setup_text = (
@@ -165,9 +205,10 @@ def log_header(
         "<<<|",
         *setup_text.rstrip("\n").splitlines(),
         "|>>>",
+        *(["<<<|", *cpu.rstrip("\n").splitlines(), "|>>>"] if cpu is not None else []),
         f"{int(seed)} is the random seed",
         f"{float(time_limit)!r} seconds per run",
-        "0.0 MB per run",
+        f"{float(memory_limit)!r} MB per run",
         f"{int(runs_per_planner)} runs per planner",
         f"{float(total_time)!r} seconds spent to collect the data",
         "1 enum type",
@@ -214,6 +255,7 @@ RUN_PROPERTIES = (
     ("time", "REAL"),
     ("solved", "BOOLEAN"),
     ("status", "ENUM"),
+    ("seed", "INTEGER"),
     ("time to first solution", "REAL"),
     ("solution cost", "REAL"),
     ("solution segments", "INTEGER"),
@@ -222,17 +264,21 @@ RUN_PROPERTIES = (
     ("collision checks", "INTEGER"),
 )
 """Properties of each run, as ``(name, SQL type)``: ``time`` is the wall time of the
-run [s], ``solution cost`` its duration [s] (empty when unsolved)."""
+run [s], ``seed`` the seed of its random generator, ``solution cost`` its duration [s]
+(empty when unsolved)."""
 
 
-def run_record(solution: Solution, *, time: float | None = None) -> dict[str, object]:
+def run_record(
+    solution: Solution, *, time: float | None = None, seed: int | None = None
+) -> dict[str, object]:
     """The :data:`RUN_PROPERTIES` of one run from its Solution (``time`` defaults to the
-    planner's own ``stats.time``)."""
+    planner's own ``stats.time``; ``seed`` is the seed the run's generator was made from)."""
     s = solution.stats
     return {
         "time": float(s.time if time is None else time),
         "solved": solution.solved,
         "status": solution.status,
+        "seed": seed,
         "time to first solution": s.time_to_first,
         "solution cost": solution.cost if solution.solved else None,
         "solution segments": len(solution.durations) if solution.solved else None,
@@ -253,21 +299,33 @@ def write_planning_log(
     setup: str | None = None,
     host: str | None = None,
     start_time: datetime.datetime | None = None,
+    cpu: str | None = None,
 ) -> Path:
     """Write ``runs`` (planner name → run records with :data:`RUN_PROPERTIES` keys,
     missing keys empty) as one OMPL benchmark log; returns its path.
 
+    A run without a ``time`` is charged ``time_limit``, the whole budget, so Planner
+    Arena's mean times count it; ``solved`` missing is false.
+
     Args:
         experiment: the experiment's name (the problem).
-        time_limit: seconds allowed per run.
-        seed: the benchmark's seed.
+        time_limit: seconds allowed per run (the planners' budget).
+        seed: the benchmark's seed (each run's own is its ``seed`` property).
         experiment_info: experiment properties (name → bool/int/float/str).
         setup: text of the setup block; ``experiment_info`` as lines when omitted.
+        host, start_time, cpu: see :func:`log_header`.
     """
     if not runs or not any(runs.values()):
         raise ValueError("no runs to write; OMPL logs need at least one run")
     info = experiment_properties(experiment_info)
-    total = sum(float(r.get("time") or 0.0) for rs in runs.values() for r in rs)
+    runs = {
+        name: [
+            {**r, "time": _time(r.get("time"), time_limit), "solved": bool(r.get("solved"))}
+            for r in records
+        ]
+        for name, records in runs.items()
+    }
+    total = sum(float(r["time"]) for rs in runs.values() for r in rs)
     out = log_header(
         experiment,
         info,
@@ -280,12 +338,22 @@ def write_planning_log(
         setup=setup,
         host=host,
         start_time=start_time,
+        cpu=cpu,
     )
     for name, records in runs.items():
         if records:
             values = [[_value(rec, p) for p, _ in RUN_PROPERTIES] for rec in records]
             out += planner_block(" ".join(str(name).split()), {}, RUN_PROPERTIES, values)
     return save_log(path, out)
+
+
+def _time(value: object, time_limit: float) -> float:
+    """A run's time [s]: ``value``, or ``time_limit`` where it is missing or not finite."""
+    try:
+        t = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return float(time_limit)
+    return t if math.isfinite(t) else float(time_limit)
 
 
 def _value(record: Mapping[str, object], prop: str) -> object:
