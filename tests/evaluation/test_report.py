@@ -7,6 +7,7 @@ import math
 import re
 import sqlite3
 from html.parser import HTMLParser
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -218,116 +219,28 @@ def test_write_report_needs_rows(tmp_path):
 
 
 def read_benchmark_log(path) -> dict:
-    """What ``ompl_benchmark_statistics.py`` (``readBenchmarkLog``, OMPL 1.6) reads.
-
-    Follows its line-by-line logic, its optional lines and its sqlite tables, so a log
-    that this reads is one that Planner Arena's parser accepts.
-    """
-
-    def value(f, index, expected, required=True):
-        start = f.tell()
-        tokens = f.readline().split()
-        if any(tokens[i] != t for i, t in expected.items()):
-            f.seek(start)
-            if required:
-                raise AssertionError(f"expected tokens {expected}")
-            return None
-        return tokens[index]
-
-    def multiline(f):
-        assert f.readline().startswith("<<<|")
-        text, line = "", f.readline()
-        while not line.startswith("|>>>"):
-            text, line = text + line, f.readline()
-        return text
-
-    db = sqlite3.connect(":memory:")
-    c = db.cursor()
-    c.executescript(
-        """CREATE TABLE experiments (id INTEGER PRIMARY KEY AUTOINCREMENT, name VARCHAR(512),
-        totaltime REAL, timelimit REAL, memorylimit REAL, runcount INTEGER,
-        version VARCHAR(128), hostname VARCHAR(1024), cpuinfo TEXT, date DATETIME,
-        seed VARCHAR(24), setup TEXT);
-        CREATE TABLE plannerConfigs (id INTEGER PRIMARY KEY AUTOINCREMENT,
-        name VARCHAR(512) NOT NULL, settings TEXT);
-        CREATE TABLE enums (name VARCHAR(512), value INTEGER, description TEXT,
-        PRIMARY KEY (name, value));
-        CREATE TABLE runs (id INTEGER PRIMARY KEY AUTOINCREMENT, experimentid INTEGER,
-        plannerid INTEGER)"""
-    )
-    with open(path, encoding="utf-8") as f:
-        start = f.tell()
-        lib = value(f, 0, {1: "version"}, required=False) or "OMPL"
-        f.seek(start)
-        version = " ".join([lib, value(f, -1, {1: "version"}, required=False) or "0.0.0"])
-        name = value(f, -1, {0: "Experiment"})
-        props = {}
-        for _ in range(int(value(f, 0, {-2: "experiment", -1: "properties"}, False) or 0)):
-            entry = f.readline().strip().split(" = ")
-            name_type = entry[0].split(" ")
-            props["".join(name_type[:-1]).replace("-", "_")] = (entry[1], name_type[-1])
-        for prop, (_, sql_type) in sorted(props.items()):
-            c.execute(f"ALTER TABLE experiments ADD {prop} {sql_type}")
-        host = value(f, -1, {0: "Running"})
-        line = f.readline()
-        assert line.startswith("Starting")
-        date = " ".join(line.split()[2:])
-        setup = multiline(f)
-        start = f.tell()
-        cpuinfo = multiline(f) if f.readline().startswith("<<<|") else None
-        if cpuinfo is None:
-            f.seek(start)
-        seed = value(f, 0, {-2: "random", -1: "seed"})
-        time_limit = float(value(f, 0, {-3: "seconds", -2: "per", -1: "run"}))
-        memory_limit = float(value(f, 0, {-3: "MB", -2: "per", -1: "run"}))
-        runs_per_planner = int(value(f, 0, {-3: "runs", -2: "per", -1: "planner"}, False) or -1)
-        total = float(value(f, 0, {-3: "collect", -2: "the", -1: "data"}))
-        enums = {}
-        for _ in range(int(value(f, 0, {-2: "enum"}, False) or 0)):
-            enum = f.readline()[:-1].split("|")
-            enums[enum[0]] = enum[1:]
-            c.executemany(
-                "INSERT INTO enums VALUES (?,?,?)",
-                [(enum[0], j, d) for j, d in enumerate(enum[1:])],
-            )
-        columns = ["name", "totaltime", "timelimit", "memorylimit", "runcount", "version"]
-        columns += ["hostname", "cpuinfo", "date", "seed", "setup", *props]
-        entries = [name, total, time_limit, memory_limit, runs_per_planner, version, host]
-        entries += [cpuinfo, date, seed, setup, *(v for v, _ in props.values())]
-        marks = ",".join("?" * len(columns))
-        c.execute(f"INSERT INTO experiments ({','.join(columns)}) VALUES ({marks})", entries)
-        experiment_id = c.lastrowid
-        planners = []
-        for _ in range(int(value(f, 0, {-1: "planners"}))):
-            planner = f.readline()[:-1]
-            settings = "".join(f.readline() + ";" for _ in range(int(f.readline().split()[0])))
-            c.execute("INSERT INTO plannerConfigs VALUES (?,?,?)", (None, planner, settings))
-            planner_id = c.lastrowid
-            c.execute("PRAGMA table_info(runs)")
-            existing = [col[1] for col in c.fetchall()]
-            names = ["experimentid", "plannerid"]
-            types = {}
-            for _ in range(int(f.readline().split()[0])):
-                field = f.readline().split()
-                prop = "_".join(field[:-1])
-                if prop not in existing:
-                    c.execute(f"ALTER TABLE runs ADD {prop} {field[-1]}")
-                names.append(prop)
-                types[prop] = field[-1]
-            insert = f"INSERT INTO runs ({','.join(names)}) VALUES ({','.join('?' * len(names))})"
-            for _ in range(int(f.readline().split()[0])):
-                values = [
-                    None if not x or x in ("nan", "inf") else x
-                    for x in f.readline().split("; ")[:-1]
-                ]
-                assert len(values) == len(names) - 2
-                c.execute(insert, (experiment_id, planner_id, *values))
-            assert f.readline().strip() == "."  # no progress properties
-            planners.append({"id": planner_id, "name": planner, "settings": settings})
-            planners[-1]["types"] = types
-        assert f.read() == ""
+    """``path`` read by OMPL's own parser (``ompl.tools.readBenchmarkLog``, what
+    ``ompl_benchmark_statistics.py`` runs) into sqlite, with the views it computes,
+    returned as the experiment, the enums and each planner's settings, column types
+    and runs."""
+    tools = pytest.importorskip("ompl.tools", reason="ompl is not installed (pip install ompl)")
+    db = Path(path).with_suffix(".db")
+    db.unlink(missing_ok=True)
+    tools.readBenchmarkLog(str(db), [str(path)], False)
+    tools.computeViews(str(db), False)
+    c = sqlite3.connect(db).cursor()
+    for view in ("bestPlannerConfigsPerExperiment", "bestPlannerConfigs"):
+        c.execute(f"SELECT * FROM {view}").fetchall()  # every view OMPL computes works
     c.execute("SELECT * FROM experiments")
     experiment = dict(zip([d[0] for d in c.description], c.fetchone(), strict=True))
+    enums: dict[str, list[str]] = {}
+    for name, _, description in c.execute("SELECT * FROM enums ORDER BY name, value"):
+        enums.setdefault(name, []).append(description)
+    fixed = {"id", "experimentid", "plannerid"}
+    types = {col[1]: col[2] for col in c.execute("PRAGMA table_info(runs)") if col[1] not in fixed}
+    planners = []
+    for planner_id, name, settings in c.execute("SELECT * FROM plannerConfigs ORDER BY id"):
+        planners.append({"id": planner_id, "name": name, "settings": settings, "types": types})
     for planner in planners:
         c.execute("SELECT * FROM runs WHERE plannerid = ? ORDER BY id", (planner["id"],))
         cols = [d[0] for d in c.description]
