@@ -57,7 +57,7 @@ def test_global_localisation_is_two_modal_then_collapses_on_the_true_pose(room, 
     x = states[:, 0, 0]
     blind = (x > 6.8) & (x < 7.6)  # the modes have formed; the pillar is out of range
     assert blind.sum() >= 8
-    # measured (seed 0): 0.35–0.51 on the true pose, 0.48–0.65 on its twin
+    # measured (seed 0): 0.37–0.62 on the true pose, 0.39–0.63 on its twin
     assert min(np.array(true_w)[blind]) > 0.15 and min(np.array(twin_w)[blind]) > 0.15
     collapsed = next(k for k in range(steps + 1) if true_w[k] > 0.95)
     print(f"collapsed onto the true pose at step {collapsed}, x = {x[collapsed]:.2f} m")
@@ -70,6 +70,7 @@ def test_global_localisation_is_two_modal_then_collapses_on_the_true_pose(room, 
 
 @pytest.mark.parametrize("scheme", sorted(RESAMPLERS))
 def test_resampling_draws_in_proportion_to_the_weights(room, scheme):
+    """The filter's draws, to N and to other sizes (KLD-sampling), on its own Generator."""
     sc, model = room
     pf = ParticleFilter(sc, DT, model, 0.3, resample=scheme, seed=3)
     rng = np.random.default_rng(1)
@@ -80,9 +81,13 @@ def test_resampling_draws_in_proportion_to_the_weights(room, scheme):
         index = pf._draw(w, size)
         assert index.shape == (size,) and index.min() >= 0 and index.max() < 50
         counts = np.bincount(index, minlength=50)
-        # systematic and stratified copies are within one (two when thinned) of N w
-        slack = 2.0 if scheme != "residual" else 0.3 * size
-        assert np.abs(counts - size * w).max() <= slack
+        expected = size * w
+        if scheme == "systematic":
+            assert (counts >= np.floor(expected)).all() and (counts <= np.ceil(expected)).all()
+        elif scheme == "stratified":
+            assert np.abs(counts - expected).max() < 2
+        elif scheme == "residual":
+            assert (counts >= np.floor(expected)).all()
     assert all(
         (a == b).all() if isinstance(a, np.ndarray) else a == b
         for a, b in zip(state, np.random.get_state(), strict=True)  # noqa: NPY002
@@ -98,8 +103,8 @@ def test_same_seed_same_cloud_and_unknown_scheme_refused(room):
         f.update(None, y)
         f.update(FORWARD[None], y)
     np.testing.assert_array_equal(a.particles, b.particles)
-    with pytest.raises(ConfigError, match="systematic"):
-        ParticleFilter(sc, DT, model, 0.3, resample="multinomial")
+    with pytest.raises(ConfigError, match=r"systematic.*multinomial"):
+        ParticleFilter(sc, DT, model, 0.3, resample="roulette")
     with pytest.raises(ConfigError, match="max_particles"):
         ParticleFilter(sc, DT, model, 0.3, particles=500, max_particles=100)
 
@@ -160,7 +165,7 @@ def test_global_localisation_in_mujoco(twin, ring):
         x = world.state()
         if x[0] < 7.6:
             twin_weights.append(weight_near(pf.clusters(0), twin(x)))
-    # measured: the twin keeps 0.5–0.76 while the pillar is out of range, then 0
+    # measured: the twin keeps 0.57–0.66 while the pillar is out of range, then 0
     assert min(twin_weights[15:]) > 0.1
     assert weight_near(pf.clusters(0), x) > 0.95
     assert np.hypot(*(est[:2] - x[:2])) < 0.05 and abs(wrap_angle(est[2] - x[2])) < 0.05

@@ -1,4 +1,4 @@
-"""A particle filter for localisation in a known map, with filterpy's resampling.
+"""A particle filter for localisation in a known map.
 
 Particles x^(i) carry the simplified model's state. Each period they move by the model's
 step under the previous action plus Gaussian process noise (which also keeps the cloud
@@ -6,8 +6,9 @@ diverse), are weighted by the likelihood of the readings — rangefinders agains
 scenario's map through a :class:`~wf_mujoco.sensing.measurement.MeasurementModel`,
 with a small uniform outlier share per ray for readings the map does not explain — and
 lose their weight where they collide with the map. When the effective sample size
-1 / Σ w² falls below a threshold, the cloud is resampled with filterpy's systematic,
-stratified or residual scheme, to the size KLD-sampling asks for (Fox 2003): many
+1 / Σ w² falls below a threshold, the cloud is resampled by a scheme of
+:mod:`~wf_mujoco.sensing.resampling` (systematic, stratified, residual or multinomial,
+on the filter's own Generator) to the size KLD-sampling asks for (Fox 2003): many
 particles while the posterior is spread out, few once it is concentrated.
 
 Global localisation (the default) starts from particles spread uniformly over the free
@@ -19,50 +20,18 @@ sharp for the cloud is raised to a power β < 1) and a generous range σ (0.3 m)
 
 from __future__ import annotations
 
-import threading
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
-from filterpy.monte_carlo import resampling as _resampling
-from filterpy.monte_carlo import (
-    residual_resample,
-    stratified_resample,
-    systematic_resample,
-)
 
 from wf_mujoco.angles import wrap_angle
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.sensing.base import Filter
 from wf_mujoco.sensing.measurement import MeasurementModel, wrap_residual
+from wf_mujoco.sensing.resampling import RESAMPLERS
 
 __all__ = ["RESAMPLERS", "ParticleFilter"]
-
-RESAMPLERS = {
-    "systematic": systematic_resample,
-    "stratified": stratified_resample,
-    "residual": residual_resample,
-}
-
-_LOCK = threading.Lock()
-
-
-@contextmanager
-def _drawing_from(rng: np.random.Generator) -> Iterator[None]:
-    """Let filterpy's resamplers draw their uniforms from ``rng``.
-
-    They call NumPy's global ``random()``; binding the name in their module to the
-    Generator for the duration of a call keeps the filter reproducible from its seed
-    and leaves the global stream untouched.
-    """
-    with _LOCK:
-        saved = _resampling.random
-        _resampling.random = rng.random
-        try:
-            yield
-        finally:
-            _resampling.random = saved
 
 
 class ParticleFilter(Filter):
@@ -79,7 +48,8 @@ class ParticleFilter(Filter):
             at every resampling the cloud is sized by KLD-sampling (:meth:`kld_size`).
             None: always ``particles``.
         kld_epsilon, kld_bin: KLD-sampling's error bound and its bin sizes (m, rad).
-        resample: ``"systematic"``, ``"stratified"`` or ``"residual"`` (filterpy).
+        resample: ``"systematic"``, ``"stratified"``, ``"residual"`` or ``"multinomial"``
+            (:data:`~wf_mujoco.sensing.resampling.RESAMPLERS`).
         ess_threshold: resample when N_eff < ess_threshold · N, in (0, 1].
         process_sigma: ``(n,)`` σ of the noise added to each particle per period.
         seed: seeds the filter's Generator (an int or a SeedSequence; re-seeded at every
@@ -391,22 +361,9 @@ class ParticleFilter(Filter):
         self.resamples += 1
 
     def _draw(self, weights: np.ndarray, size: int) -> np.ndarray:
-        """``(size,)`` indexes drawn by filterpy's scheme from ``weights`` ``(M,)``.
-
-        filterpy returns M indexes; for another size the weights are repeated r =
-        ⌈size / M⌉ times (r M indexes) and the sorted result thinned at a random offset.
-        """
-        M = len(weights)
-        r = -(-size // M)
-        w = np.repeat(weights / r, r)
-        # filterpy walks the cumulative sum up to positions < 1: make sure it ends ≥ 1.
-        w[-1] += 1e-12
-        with _drawing_from(self.rng), np.errstate(invalid="ignore", divide="ignore"):
-            index = np.sort(np.asarray(self._resample(w), dtype=int)) // r
-        if len(index) == size:
-            return index
-        pick = (np.arange(size) * len(index) + int(self.rng.integers(len(index)))) // size
-        return index[np.minimum(pick, len(index) - 1)]
+        """``(size,)`` indexes into ``weights`` ``(M,)`` drawn by the filter's scheme from
+        its Generator; particle i is copied size · w_i times in expectation."""
+        return self._resample(weights, self.rng, size)
 
     # ------------------------------------------------------------------- summaries
 
