@@ -11,8 +11,10 @@ import time
 
 import pytest
 
+from wf_mujoco import cli
 from wf_mujoco.errors import ConfigError
-from wf_mujoco.evaluation.runner import plan_tasks, rows_equal, run_suite
+from wf_mujoco.evaluation import runner
+from wf_mujoco.evaluation.runner import RunStats, plan_tasks, rows_equal, run_suite
 from wf_mujoco.evaluation.spec import load_suite_text
 from wf_mujoco.evaluation.store import ResultStore
 
@@ -80,6 +82,90 @@ def test_rerun_skips_finished_and_a_different_spec_is_refused(tmp_path):
     assert again.written == 0
     with pytest.raises(ConfigError, match="different spec"):
         run_suite(spec(horizon=3.0), db, progress=False)
+
+
+def racing_writer(monkeypatch, db, reference, tasks_first: int | None) -> None:
+    """Make another writer store the rows of the first ``tasks_first`` tasks (all: None)
+    of the next run into ``db`` just before the run does, as a second process running the
+    same suite would, with the rows that process computed (from ``reference``)."""
+    with ResultStore(reference) as store:
+        theirs = {(r["cell"], r["index"]): r for r in store.rows()}
+    original = runner._results
+
+    def racing(*args, **kwargs):
+        for n, rows in enumerate(original(*args, **kwargs)):
+            if tasks_first is None or n < tasks_first:
+                with ResultStore(db) as other:
+                    assert other.write([theirs[r["cell"], r["index"]] for r in rows]) == len(rows)
+            yield rows
+
+    monkeypatch.setattr(runner, "_results", racing)
+
+
+@pytest.mark.parametrize("tasks_first", [1, None])
+def test_rows_another_process_stored_first_are_not_counted_as_written(
+    tmp_path, monkeypatch, tasks_first
+):
+    s = spec()
+    reference = tmp_path / "ref.db"
+    run_suite(s, reference, progress=False)
+    db = tmp_path / "race.db"
+    racing_writer(monkeypatch, db, reference, tasks_first)
+    stats = run_suite(s, db, progress=False)
+    theirs = s.batch if tasks_first == 1 else s.total
+    assert (stats.ran, stats.written, stats.already_stored) == (12, 12 - theirs, theirs)
+    with ResultStore(db) as store, ResultStore(reference) as ref:
+        assert store.status()["done"] == 12 and rows_equal(store.rows(), ref.rows())
+
+
+def test_suite_run_says_how_many_rows_are_new_and_how_many_were_already_stored(
+    tmp_path, monkeypatch, capsys
+):
+    path = tmp_path / "tiny.toml"
+    path.write_text(SUITE.format(horizon=2.0))
+    reference = tmp_path / "ref.db"
+    run_suite(spec(), reference, progress=False)
+    db = tmp_path / "race.db"
+    racing_writer(monkeypatch, db, reference, None)  # a second process ran it all first
+    args = ["suite", "run", str(path), "--db", str(db), "--workers", "1", "--no-progress"]
+    assert cli.main(args) == 0
+    out = capsys.readouterr().out.strip()
+    assert out.startswith("tiny: 12 rollouts run in ")
+    assert out.endswith(f", 0 new rows in {db} (12 already stored by another process)")
+    monkeypatch.undo()
+    assert cli.main(args) == 0  # nothing left: nothing run, nothing stored
+    out = capsys.readouterr().out.strip()
+    assert out.startswith("tiny: 0 rollouts run in ") and out.endswith(f", 0 new rows in {db}")
+
+
+def test_a_cell_key_twice_in_a_spec_is_run_twice_stored_once_and_said_so(tmp_path):
+    # open-field's "auto" filter is "perfect": the two filters may give one cell key
+    text = SUITE.format(horizon=1.0).replace('filters = ["auto"]', 'filters = ["perfect", "auto"]')
+    s = load_suite_text(text.replace('["bug-trap", "open-field"]', '["open-field"]'), origin="t")
+    keys = [c.key for c in s.cells()]
+    twice = (len(keys) - len(set(keys))) * s.rollouts
+    stats = run_suite(s, tmp_path / "dup.db", progress=False)
+    assert (stats.ran, stats.written, stats.repeated) == (s.total, s.total - twice, twice)
+    assert stats.already_stored == 0 and "another process" not in stats.summary("t", "d")
+
+
+def test_run_stats_summary():
+    stats = RunStats(written=216, seconds=80.24, storage_seconds=0.2406, ran=216)
+    assert stats.summary("quick", "results.db") == (
+        "quick: 216 rollouts run in 80.2 s (storage 0.3 %), 216 new rows in results.db"
+    )
+    stats = RunStats(written=0, seconds=80.24, storage_seconds=0.2406, ran=216)
+    assert stats.summary("quick", "r.db").endswith(
+        ", 0 new rows in r.db (216 already stored by another process)"
+    )
+    stats = RunStats(written=24, seconds=1.0, ran=32, repeated=8)
+    assert stats.already_stored == 0
+    assert stats.summary("s", "r.db").endswith(
+        ", 24 new rows in r.db (8 repeated a (cell, index) of this run, stored once)"
+    )
+    assert RunStats().summary("s", "r.db") == (
+        "s: 0 rollouts run in 0.0 s (storage 0.0 %), 0 new rows in r.db"
+    )
 
 
 def test_tasks_cover_what_is_left():

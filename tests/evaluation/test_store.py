@@ -21,7 +21,7 @@ import pytest
 import wf_mujoco
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.evaluation.records import CELL_KEYS, METRICS, ROW_KEYS, STATUSES, cell_key
-from wf_mujoco.evaluation.store import ResultStore
+from wf_mujoco.evaluation.store import EXPORT_SCHEMA_VERSION, ResultStore
 
 HASH = "3f1a9c0e5b7d2468ace13579bdf02468ace13579bdf02468ace13579bdf02468"
 OTHER_HASH = "0" * 64
@@ -161,6 +161,14 @@ def test_duplicate_cell_index_is_stored_once_first_write_wins(store):
     assert store.done() == {(rows[0]["cell"], 0), (rows[0]["cell"], 1)}
 
 
+def test_write_counts_only_the_rows_it_inserted_when_another_writer_was_first(tmp_path, store):
+    with ResultStore(tmp_path / "results.db") as other:  # another process's connection
+        assert other.write([make_row(0), make_row(2)]) == 2
+    assert store.write([make_row(i, steps=7) for i in range(4)]) == 2
+    assert store.write([make_row(i) for i in range(4)]) == 0
+    assert [(r["index"], r["steps"]) for r in store.rows()] == [(0, 120), (1, 7), (2, 120), (3, 7)]
+
+
 def test_rows_with_missing_or_unknown_keys_or_bad_status_are_refused(store):
     missing = make_row(0)
     del missing["nees"]
@@ -234,9 +242,13 @@ def test_export_csv_has_the_row_keys_header(tmp_path, store):
         read = list(reader)
     assert [int(r["index"]) for r in read] == [0, 1]
     assert json.loads(read[1]["mismatch_values"]) == make_row(1)["mismatch_values"]
-    assert math.isnan(float(read[0]["nees"]))
+    assert read[0]["nees"] == ""  # null: the metric does not apply (never "nan")
     assert float(read[1]["path_length"]) == 1.0
+    assert (read[0]["success"], read[1]["success"]) == ("false", "true")
     assert read[0]["trajectory"] == ""
+    schema = json.loads((tmp_path / "results.schema.json").read_text())
+    assert [c["name"] for c in schema["columns"]] == list(ROW_KEYS)
+    assert schema["schema_version"] == EXPORT_SCHEMA_VERSION and schema["rows"] == 2
 
 
 @pytest.mark.skipif(
@@ -252,7 +264,9 @@ def test_export_parquet_has_the_row_keys_columns(tmp_path, store):
     read = table.to_pylist()
     assert [r["index"] for r in read] == [0, 1]
     assert json.loads(read[0]["mismatch_values"]) == make_row(0)["mismatch_values"]
-    assert math.isnan(read[0]["nees"])
+    assert read[0]["nees"] is None  # null, not NaN
+    assert (read[0]["success"], read[1]["success"]) == (False, True)
+    assert table.schema.metadata[b"wf_mujoco.schema_version"] == str(EXPORT_SCHEMA_VERSION).encode()
 
 
 def test_export_parquet_without_pyarrow_says_how_to_install(store, monkeypatch, tmp_path):

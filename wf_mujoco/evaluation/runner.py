@@ -207,7 +207,9 @@ class RunStats:
     Attributes:
         ran: rollouts this run ran (and offered to the store).
         written: rows this run inserted (the sum of :meth:`ResultStore.write`); fewer than
-            ``ran`` where another process stored the same rollouts first.
+            ``ran`` where another process stored the same rollouts first, or where a
+            (cell, index) came twice in this run (two cells of the spec with one key).
+        repeated: rollouts whose (cell, index) this run had already offered.
         seconds, storage_seconds: s in total and in ``ResultStore.write``.
         interrupted: stopped by Ctrl-C.
     """
@@ -217,12 +219,13 @@ class RunStats:
     storage_seconds: float = 0.0
     interrupted: bool = False
     ran: int = 0
+    repeated: int = 0
 
     @property
     def already_stored(self) -> int:
         """Rollouts this run ran whose rows another process had stored first (kept, not
         replaced)."""
-        return self.ran - self.written
+        return self.ran - self.written - self.repeated
 
     def summary(self, name: str, db: str | Path) -> str:
         """One line for the end of a run, e.g. ``quick: 216 rollouts run in 80.2 s (storage
@@ -235,6 +238,8 @@ class RunStats:
         )
         if self.already_stored:
             line += f" ({self.already_stored} already stored by another process)"
+        if self.repeated:
+            line += f" ({self.repeated} repeated a (cell, index) of this run, stored once)"
         return line
 
 
@@ -291,12 +296,16 @@ def run_suite(
         results = _results(
             SuitePayload.of(spec), tasks, traj_dir, workers, scheduler, dask_local, worker_timeout
         )
+        offered: set[tuple[str, int]] = set()
         try:
             for rows in results:
                 ts = time.perf_counter()
                 stats.written += store.write(rows)  # rows new: another process may race
                 stats.storage_seconds += time.perf_counter() - ts
                 stats.ran += len(rows)
+                keys = [(r["cell"], r["index"]) for r in rows]
+                stats.repeated += sum(k in offered for k in keys)
+                offered.update(keys)
                 bar.update(len(rows))
         except KeyboardInterrupt:
             stats.interrupted = True
