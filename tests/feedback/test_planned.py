@@ -2,22 +2,29 @@
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numpy as np
 import pytest
 
 from wf_mujoco import scenarios
 from wf_mujoco.assembly import make_plan
 from wf_mujoco.errors import ConfigError, InfeasibleProblemError
+from wf_mujoco.feedback import planned
 from wf_mujoco.feedback.planned import periods_of, solve_scenario
 from wf_mujoco.planning import replay
 from wf_mujoco.sensing.base import PerfectState
 from wf_mujoco.sim.executor import execute
 from wf_mujoco.sim.world import TrueWorld
 
+# Every planner here runs to an iteration budget with no wall-clock limit
+# (budget=math.inf), so what it finds does not depend on the machine's speed.
+
 
 def test_lattice_solution_replayed_open_loop_reaches_the_goal_in_mujoco():
     sc = scenarios.load("bug-trap")
-    plan = make_plan("planner", sc, planner="lattice", dt=1.0, budget=60.0)
+    plan = make_plan("planner", sc, planner="lattice", dt=1.0, budget=math.inf, iterations=50_000)
     assert plan.solution.solved and plan.solution.cost == pytest.approx(14.0)
     # the open-loop actions at the control period drive the model along the solution
     period = sc.true_world.control_period
@@ -30,8 +37,12 @@ def test_lattice_solution_replayed_open_loop_reaches_the_goal_in_mujoco():
 
 def test_rrt_path_tracked_in_mujoco_and_seeds_reproduce():
     sc = scenarios.load("bug-trap")
-    a = make_plan("planner", sc, planner="rrt", execution="tracker", iterations=20000, budget=60)
-    b = make_plan("planner", sc, planner="rrt", execution="tracker", iterations=20000, budget=60)
+    a, b = (
+        make_plan(
+            "planner", sc, planner="rrt", execution="tracker", iterations=20_000, budget=math.inf
+        )
+        for _ in range(2)
+    )
     np.testing.assert_array_equal(a.solution.states, b.solution.states)
     rollout = execute(TrueWorld(sc, seed=0), a, PerfectState())
     assert rollout.success, rollout.reason
@@ -40,17 +51,28 @@ def test_rrt_path_tracked_in_mujoco_and_seeds_reproduce():
 def test_failures_say_why():
     sc = scenarios.load("parallel-parking")
     with pytest.raises(ConfigError, match="reverses"):
-        make_plan("planner", sc, planner="cell-search", execution="tracker")
-    with pytest.raises(InfeasibleProblemError, match="no solution"):
-        solve_scenario(scenarios.load("bug-trap"), "rrt", budget=0.05, iterations=5)
+        make_plan(
+            "planner",
+            sc,
+            planner="cell-search",
+            execution="tracker",
+            budget=math.inf,
+            iterations=200_000,
+        )
+    with pytest.raises(InfeasibleProblemError, match="iteration budget of 5 spent"):
+        solve_scenario(scenarios.load("bug-trap"), "rrt", budget=math.inf, iterations=5)
     with pytest.raises(ConfigError, match="execution"):
         make_plan("planner", sc, planner="cell-search", execution="teleport")
 
 
-def test_replanning_with_a_section_ii_planner_plans_from_the_current_state():
+def test_replanning_with_a_section_ii_planner_plans_from_the_current_state(monkeypatch):
     """The replanner's paths come from the RRT: from the queried state into the goal."""
+    # The replanning plan has no iteration parameter: its planner calls get one here, and
+    # budget=math.inf lifts the wall-clock limit, so every replan is machine-independent.
+    with_iterations = functools.partial(planned.solve_scenario, iterations=30_000)
+    monkeypatch.setattr(planned, "solve_scenario", with_iterations)
     sc = scenarios.load("bug-trap")
-    plan = make_plan("replanning", sc, planner="rrt", budget=5.0)
+    plan = make_plan("replanning", sc, planner="rrt", budget=math.inf)
     np.testing.assert_allclose(plan.path[0], sc.start[:2])
     assert (np.abs(plan.path[-1] - sc.goal.center[:2]) <= sc.goal.tolerance[:2]).all()
     query = sc.start.copy()

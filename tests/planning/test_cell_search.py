@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -73,7 +72,7 @@ def trailer_problem():
 @pytest.mark.parametrize("name", ["diff-drive-maze", "parallel-parking"])
 def test_solves_library_mazes_and_the_solution_replays(name):
     problem = PlanningProblem.from_scenario(scenarios.load(name))
-    res = CellSearch().explore(problem, Budget(time=30), RNG)
+    res = CellSearch().explore(problem, Budget(math.inf, iterations=200_000), RNG)
     assert_replays(problem, res.solution)
     st = res.solution.stats
     assert st.nodes == res.tree.size and st.collision_checks > 0 and st.iterations > 0
@@ -84,7 +83,8 @@ def test_solves_library_mazes_and_the_solution_replays(name):
 def test_solves_a_trailer_problem(components):
     problem = trailer_problem()
     sizes = (0.5, 0.5, 2 * np.pi / 16) + ((2 * np.pi / 16,) if components == "config" else ())
-    sol = CellSearch(cells=sizes, components=components).solve(problem, Budget(time=30), RNG)
+    search = CellSearch(cells=sizes, components=components)
+    sol = search.solve(problem, Budget(math.inf, iterations=20_000), RNG)
     assert_replays(problem, sol)
     assert sol.stats.extra["components"] == ([0, 1, 2] if components == "pose" else [0, 1, 2, 3])
 
@@ -92,7 +92,7 @@ def test_solves_a_trailer_problem(components):
 def test_at_most_one_vertex_per_cell():
     problem = gap_problem(None)  # exhausts: no goal vertex shares a cell
     res = CellSearch(cells=(0.5, 0.5, np.pi / 4), max_refinements=0).explore(
-        problem, Budget(time=10), RNG
+        problem, Budget(math.inf, iterations=10_000), RNG
     )
     keys = res.grid.keys(res.tree.vertices)
     assert len(np.unique(keys, axis=0)) == res.tree.size
@@ -104,11 +104,11 @@ def test_at_most_one_vertex_per_cell():
 def test_refinement_opens_a_slot_the_coarse_cells_prune_away():
     problem = gap_problem(0.44)  # 4 cm wider than the robot
     coarse = CellSearch(cells=(1.0, 1.0, np.pi / 2), max_refinements=0).solve(
-        problem, Budget(time=10), RNG
+        problem, Budget(math.inf, iterations=10_000), RNG
     )
     assert coarse.status == SEARCH_EXHAUSTED and "max_refinements" in coarse.message
     res = CellSearch(cells=(1.0, 1.0, np.pi / 2), max_refinements=3).explore(
-        problem, Budget(time=10), RNG
+        problem, Budget(math.inf, iterations=10_000), RNG
     )
     assert_replays(problem, res.solution)
     assert res.solution.stats.extra["refinements"] >= 1
@@ -118,19 +118,19 @@ def test_refinement_opens_a_slot_the_coarse_cells_prune_away():
 
 def test_an_enclosed_goal_ends_unsolved_with_a_message():
     problem = gap_problem(None)
-    t0 = time.perf_counter()
-    sol = CellSearch(max_refinements=1).solve(problem, Budget(time=10), RNG)
-    assert time.perf_counter() - t0 < 12
+    # the expansion cap is far above the ~8,000 the two resolutions take: exhaustion ends it
+    sol = CellSearch(max_refinements=1).solve(problem, Budget(math.inf, iterations=100_000), RNG)
     assert sol.status == SEARCH_EXHAUSTED and math.isinf(sol.cost)
     assert "2 resolutions" in sol.message and len(sol.stats.extra["runs"]) == 2
-    short = CellSearch(max_refinements=5).solve(problem, Budget(time=0.3), RNG)
-    assert short.status in (BUDGET_EXHAUSTED, SEARCH_EXHAUSTED) and short.message
+    short = CellSearch(max_refinements=5).solve(problem, Budget(math.inf, iterations=2000), RNG)
+    assert short.status == BUDGET_EXHAUSTED and short.stats.iterations == 2000
+    assert "no solution within the budget (iteration budget of 2000 spent" in short.message
 
 
 def test_one_action_primitives_of_several_durations():
     problem = gap_problem(0.6)
     lib = PrimitiveLibrary.from_actions(problem.system, [0.25, 0.5, 1.0])
-    sol = CellSearch(primitives=lib).solve(problem, Budget(time=10), RNG)
+    sol = CellSearch(primitives=lib).solve(problem, Budget(math.inf, iterations=10_000), RNG)
     assert_replays(problem, sol)
     assert set(np.round(sol.durations, 9)) <= {0.25, 0.5, 1.0}
 
@@ -157,4 +157,4 @@ def test_bad_options_say_what_to_fix():
         CellSearch(components="velocity")
     problem = gap_problem(0.6)
     with pytest.raises(ConfigError, match="cells must be 3 sizes"):
-        CellSearch(cells=(0.5, 0.5)).solve(problem, Budget(time=1), RNG)
+        CellSearch(cells=(0.5, 0.5)).solve(problem, Budget(math.inf, iterations=1), RNG)

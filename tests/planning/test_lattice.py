@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -27,6 +26,9 @@ from wf_mujoco.planning.model import DiscreteTimeModel
 from wf_mujoco.planning.reachability import reachability_tree
 
 RNG = np.random.default_rng(0)
+# An expansion budget far above what any search here takes (5,138 on the bug trap), and
+# no wall-clock limit: the verdicts do not depend on the machine's speed.
+WORK = Budget(math.inf, iterations=50_000)
 
 
 def di_model(obstacles=(), bounds=(-10.0, -10.0, 10.0, 10.0), dt=1.0, speed_max=1.0, actions=None):
@@ -78,7 +80,7 @@ def test_rest_to_rest_time_is_bang_bang(stages):
     goal = GoalRegion(np.array([d, 0.0, 0.0, 0.0]), np.array([0.05, 0.05, 0.1, 0.1]))
     problem = PlanningProblem(model, np.zeros(4), goal)
     for heuristic in ("none", "min-time"):
-        sol = LatticePlanner(heuristic).solve(problem, Budget(time=10), RNG)
+        sol = LatticePlanner(heuristic).solve(problem, WORK, RNG)
         assert sol.cost == pytest.approx(2 * math.sqrt(d / a), abs=1e-12)
         assert_replays(problem, sol)
         np.testing.assert_array_equal(sol.actions[: stages // 2, 0], a)
@@ -110,8 +112,8 @@ def test_dijkstra_and_astar_are_optimal_against_exhaustive_enumeration(obstacle,
     problem = PlanningProblem(model, np.zeros(4), goal)
     best = bfs_cost(problem, 5)
     assert best is not None
-    dij = LatticePlanner("none").solve(problem, Budget(time=20), RNG)
-    ast = LatticePlanner("min-time").solve(problem, Budget(time=20), RNG)
+    dij = LatticePlanner("none").solve(problem, WORK, RNG)
+    ast = LatticePlanner("min-time").solve(problem, WORK, RNG)
     assert dij.cost == pytest.approx(best * model.dt) == ast.cost
     assert ast.stats.iterations <= dij.stats.iterations
     assert_replays(problem, dij)
@@ -125,15 +127,15 @@ def test_both_searches_agree_that_a_lattice_goal_is_unreachable():
     problem = PlanningProblem(model, np.zeros(4), goal)
     assert bfs_cost(problem, 5) is None
     for heuristic in ("none", "min-time"):
-        sol = LatticePlanner(heuristic).solve(problem, Budget(time=20), RNG)
+        sol = LatticePlanner(heuristic).solve(problem, WORK, RNG)
         assert sol.status == SEARCH_EXHAUSTED
 
 
 def test_astar_expands_fewer_vertices_on_the_bug_trap():
     sc = scenarios.load("bug-trap")
     problem = PlanningProblem.from_scenario(sc, dt=1.0)
-    dij = LatticePlanner("none").solve(problem, Budget(time=30), RNG)
-    ast = LatticePlanner("min-time").solve(problem, Budget(time=30), RNG)
+    dij = LatticePlanner("none").solve(problem, WORK, RNG)
+    ast = LatticePlanner("min-time").solve(problem, WORK, RNG)
     assert dij.cost == ast.cost == 14.0
     assert ast.stats.iterations < dij.stats.iterations
     assert_replays(problem, ast)
@@ -173,14 +175,13 @@ def enclosed_problem():
 @pytest.mark.parametrize("heuristic", ["none", "min-time"])
 def test_an_enclosed_goal_ends_unsolved_with_a_message(heuristic):
     problem = enclosed_problem()
-    t0 = time.perf_counter()
-    sol = LatticePlanner(heuristic).solve(problem, Budget(time=5.0), RNG)
-    assert time.perf_counter() - t0 < 8.0
-    assert sol.status == SEARCH_EXHAUSTED and not sol.solved
+    sol = LatticePlanner(heuristic).solve(problem, WORK, RNG)  # exhausted after 280
+    assert sol.status == SEARCH_EXHAUSTED and not sol.solved and sol.stats.iterations < 1000
     assert "no solution" in sol.message and "reachable" in sol.message
     assert sol.states.shape == (1, 4) and math.isinf(sol.cost)
-    short = LatticePlanner(heuristic).solve(problem, Budget(time=5.0, iterations=50), RNG)
-    assert short.status == BUDGET_EXHAUSTED and "budget" in short.message
+    short = LatticePlanner(heuristic).solve(problem, Budget(math.inf, iterations=50), RNG)
+    assert short.status == BUDGET_EXHAUSTED and short.stats.iterations == 50
+    assert "no solution within the budget (iteration budget of 50 spent" in short.message
 
 
 def test_bad_inputs_say_what_to_fix():
@@ -189,7 +190,7 @@ def test_bad_inputs_say_what_to_fix():
     model = di_model()
     goal = GoalRegion(np.zeros(4), 0.5)
     with pytest.raises(ConfigError, match="whole multiple"):
-        LatticePlanner().solve(PlanningProblem(model, np.array([0, 0, 0.3, 0]), goal), Budget(1))
+        LatticePlanner().solve(PlanningProblem(model, np.array([0, 0, 0.3, 0]), goal), WORK)
     car = DiscreteTimeModel(
         systems.make("dubins"),
         CollisionChecker(Workspace((-5.0, -5.0, 5.0, 5.0)), DiscFootprint(0.2), (0, 1, 2)),
@@ -197,5 +198,5 @@ def test_bad_inputs_say_what_to_fix():
     )
     with pytest.raises(ConfigError, match=r"even dimension|double integrator"):
         LatticePlanner().solve(
-            PlanningProblem(car, np.zeros(3), GoalRegion(np.ones(3), 0.5, (2,))), Budget(1)
+            PlanningProblem(car, np.zeros(3), GoalRegion(np.ones(3), 0.5, (2,))), WORK
         )

@@ -10,7 +10,14 @@ import pytest
 from wf_mujoco import systems
 from wf_mujoco.errors import ConfigError, InvalidStateError
 from wf_mujoco.geometry import Box, CollisionChecker, DiscFootprint, GoalRegion, Workspace
-from wf_mujoco.planning.base import Budget, PlannerStats, PlanningProblem, Solution, replay
+from wf_mujoco.planning.base import (
+    Budget,
+    Clock,
+    PlannerStats,
+    PlanningProblem,
+    Solution,
+    replay,
+)
 from wf_mujoco.planning.model import DiscreteTimeModel
 
 
@@ -80,13 +87,27 @@ def test_bad_inputs_say_what_to_fix():
         DiscreteTimeModel(model.system, model.checker, dt=0.0)
     with pytest.raises(ConfigError, match="within the action bounds"):
         DiscreteTimeModel(model.system, model.checker, dt=1.0, actions=[[5.0, 0.0]])
-    with pytest.raises(ConfigError, match=r"Budget\.time"):
-        Budget(time=-1)
+    for bad in (-1, 0, math.nan, True):
+        with pytest.raises(ConfigError, match=r"Budget\.time"):
+            Budget(time=bad)
     goal = GoalRegion(np.array([8.0, 5.0, 0.0]), 0.5, (2,))
     with pytest.raises(InvalidStateError, match="in collision"):
         PlanningProblem(model, np.array([5.0, 5.0, 0.0]), goal)
     with pytest.raises(InvalidStateError, match="finite"):
         PlanningProblem(model, np.array([np.nan, 5.0, 0.0]), goal)
+
+
+def test_budget_limits_and_which_one_stopped_the_search():
+    clock = Clock(Budget(math.inf, iterations=100, nodes=50))
+    assert not clock.expired(99, 49) and clock.limit_reached(99, 49) is None
+    assert clock.limit_reached(100, 0) == "iterations" and clock.expired(100, 0)
+    assert clock.limit_reached(0, 50) == "nodes"
+    assert clock.spent(100, 50) == "iteration budget of 100 spent"  # iterations first
+    assert clock.spent(0, 50) == "node budget of 50 spent"
+    assert [clock.batch(64, k) for k in (0, 60, 99, 100)] == [64, 40, 1, 1]
+    assert Clock(Budget(math.inf)).batch(64, 10**9) == 64  # no iteration limit
+    timed = Clock(Budget(time=1e-9))  # wall-clock: spent by the time it is read
+    assert timed.limit_reached() == "time" and timed.spent() == "time budget of 1e-09 s spent"
 
 
 def test_replay_and_action_sequence():

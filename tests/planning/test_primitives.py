@@ -11,11 +11,20 @@ from wf_mujoco import scenarios, systems
 from wf_mujoco.angles import wrap_angle
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.geometry import Box, CollisionChecker, DiscFootprint, GoalRegion, Workspace
-from wf_mujoco.planning.base import SEARCH_EXHAUSTED, Budget, PlanningProblem, replay
+from wf_mujoco.planning.base import (
+    BUDGET_EXHAUSTED,
+    SEARCH_EXHAUSTED,
+    Budget,
+    PlanningProblem,
+    replay,
+)
 from wf_mujoco.planning.model import DiscreteTimeModel
 from wf_mujoco.planning.primitives import HeadingLattice, PrimitiveLibrary, StateLatticePlanner
 
 RNG = np.random.default_rng(0)
+# An expansion budget far above what any search here takes (~1,900 on the parallel
+# parking), and no wall-clock limit: the verdicts do not depend on the machine's speed.
+WORK = Budget(math.inf, iterations=50_000)
 
 
 def assert_replays(problem, sol):
@@ -90,8 +99,8 @@ def open_problem(
 def test_astar_and_dijkstra_agree_on_the_lattice_optimum():
     problem = open_problem(obstacles=(Box((3.0, 1.0), (1.0, 3.0)),))
     lib = PrimitiveLibrary.car_lattice(problem.system, 0.5, headings=16)
-    ast = StateLatticePlanner(lib).solve(problem, Budget(time=20), RNG)
-    dij = StateLatticePlanner(lib, weight=0.0).solve(problem, Budget(time=20), RNG)
+    ast = StateLatticePlanner(lib).solve(problem, WORK, RNG)
+    dij = StateLatticePlanner(lib, weight=0.0).solve(problem, WORK, RNG)
     assert ast.cost == pytest.approx(dij.cost, abs=1e-9)
     assert ast.stats.iterations < dij.stats.iterations
     assert_replays(problem, ast)
@@ -112,7 +121,7 @@ def test_astar_and_dijkstra_agree_on_the_lattice_optimum():
 )
 def test_solves_library_scenarios_and_the_solution_replays(name):
     problem = PlanningProblem.from_scenario(scenarios.load(name))
-    sol = StateLatticePlanner().solve(problem, Budget(time=30), RNG)
+    sol = StateLatticePlanner().solve(problem, WORK, RNG)
     assert_replays(problem, sol)
     assert sol.stats.extra["blocked"] == 0  # the grown-footprint check agreed with propagate
     if name == "parallel-parking":
@@ -129,10 +138,13 @@ def test_an_enclosed_goal_ends_unsolved_with_a_message():
     problem = open_problem(
         goal=(6.0, 3.0, 0.0), tol=(0.5, 0.5, np.inf), obstacles=ring, bounds=(-1.0, -1.0, 9.0, 7.0)
     )
-    sol = StateLatticePlanner(resolution=0.5, headings=8).solve(problem, Budget(time=10), RNG)
+    # the ~1,200 reachable lattice states run out long before the expansion budget
+    sol = StateLatticePlanner(resolution=0.5, headings=8).solve(problem, WORK, RNG)
     assert sol.status == SEARCH_EXHAUSTED and "lattice states" in sol.message
-    short = StateLatticePlanner(resolution=0.5).solve(problem, Budget(time=10, iterations=5), RNG)
-    assert not short.solved and "budget" in short.message
+    assert sol.stats.iterations < WORK.iterations
+    short = StateLatticePlanner(resolution=0.5).solve(problem, Budget(math.inf, iterations=5), RNG)
+    assert short.status == BUDGET_EXHAUSTED and short.stats.iterations == 5
+    assert "no solution within the budget (iteration budget of 5 spent" in short.message
 
 
 def test_bad_inputs_say_what_to_fix():
@@ -145,4 +157,44 @@ def test_bad_inputs_say_what_to_fix():
     problem = open_problem()
     off = PlanningProblem(problem.model, np.array([0.0, 0.0, 0.3]), problem.goal)
     with pytest.raises(ConfigError, match="lattice heading"):
-        StateLatticePlanner(resolution=0.5).solve(off, Budget(time=1), RNG)
+        StateLatticePlanner(resolution=0.5).solve(off, WORK, RNG)
+    with pytest.raises(ConfigError, match="heading_tol"):
+        StateLatticePlanner(heading_tol=-1e-3)
+
+
+@pytest.mark.parametrize("theta", [1.5708, 1.571, math.pi / 2 - 9e-4])
+def test_a_start_heading_near_a_lattice_heading_is_snapped_to_it(theta):
+    """π/2 written to 4 or 3 decimals is within the default 1e-3 rad of the lattice
+    heading; the solution replays from the true start (its path turned by the snap)."""
+    base = open_problem(goal=(3.0, 5.0, 0.0))  # a left turn and a right turn
+    problem = PlanningProblem(base.model, np.array([0.0, 0.0, theta]), base.goal, name="snap")
+    sol = StateLatticePlanner(resolution=0.5, headings=8).solve(problem, WORK, RNG)
+    assert_replays(problem, sol)  # from the start as given, not the snapped one
+    np.testing.assert_array_equal(sol.states[0], problem.start)
+
+
+def test_a_start_heading_off_the_lattice_names_the_nearest_headings():
+    problem = open_problem()
+    off = PlanningProblem(problem.model, np.array([0.0, 0.0, 1.5]), problem.goal, name="off")
+    with pytest.raises(ConfigError) as err:
+        StateLatticePlanner(resolution=0.5).solve(off, WORK, RNG)
+    msg = str(err.value)
+    assert "\n" not in msg and "start heading 1.5 rad is not a lattice heading" in msg
+    assert "heading_tol = 0.001 rad" in msg
+    assert "nearest are 1.10715 and 1.5708 rad (16 headings)" in msg  # atan2(2, 1), π/2
+    # a wider tolerance snaps it (the replay then turns the path by 0.011 rad)
+    base = open_problem(goal=(3.0, 5.0, 0.0))
+    near = PlanningProblem(base.model, np.array([0.0, 0.0, 1.56]), base.goal, name="near")
+    with pytest.raises(ConfigError, match=r"heading_tol = 0\.001 rad"):
+        StateLatticePlanner(resolution=0.5, headings=8).solve(near, WORK, RNG)
+    sol = StateLatticePlanner(resolution=0.5, headings=8, heading_tol=0.02).solve(near, WORK, RNG)
+    assert_replays(near, sol)
+
+
+def test_heading_lattice_nearest_and_neighbours():
+    lat = HeadingLattice.make(0.5, 8)
+    k, gap = lat.nearest(math.pi / 2 + 1e-4)
+    assert lat.headings[k] == pytest.approx(math.pi / 2) and gap == pytest.approx(1e-4)
+    assert lat.neighbours(0.3) == pytest.approx((0.0, math.pi / 4))
+    assert lat.neighbours(-3.0) == pytest.approx((math.pi, -3 * math.pi / 4))  # in (−π, π]
+    assert lat.index(math.pi / 2 + 1e-4) is None  # index stays exact

@@ -85,6 +85,10 @@ tolerance = [0.5, 0.5, inf]
 
 SAMPLING_PLANNERS = ("rrt", "rrt-backward", "birrt", "sst")
 
+# An iteration budget far above what the seeded searches here take (a few hundred), and
+# no wall-clock limit: the verdicts do not depend on the machine's speed.
+WORK = Budget(math.inf, iterations=20_000)
+
 
 @pytest.fixture(scope="module")
 def small_di():
@@ -254,7 +258,7 @@ def test_shooting_connect_reaches_the_target(small_di):
 )
 def test_forward_rrt_solutions_replay_into_the_goal(scenario, params, small_di):
     sc = small_di if scenario == "small-di" else scenarios.load(scenario)
-    sol = RRT(**params).solve(_problem(sc), Budget(time=20), np.random.default_rng(0))
+    sol = RRT(**params).solve(_problem(sc), WORK, np.random.default_rng(0))
     check_solution(sol, sc)
     assert sol.message.startswith(f"{sc.name}: solved")
 
@@ -264,7 +268,7 @@ def test_forward_rrt_solutions_replay_into_the_goal(scenario, params, small_di):
 )
 def test_backward_rrt_solutions_replay_into_the_goal(scenario, small_di):
     sc = small_di if scenario == "small-di" else scenarios.load(scenario)
-    sol = BackwardRRT().solve(_problem(sc), Budget(time=20), np.random.default_rng(1))
+    sol = BackwardRRT().solve(_problem(sc), WORK, np.random.default_rng(1))
     check_solution(sol, sc)
     assert sol.stats.extra["bvp_attempts"] >= 1
 
@@ -274,7 +278,7 @@ def test_backward_rrt_solutions_replay_into_the_goal(scenario, small_di):
 )
 def test_bidirectional_rrt_solutions_replay_into_the_goal(scenario, small_di):
     sc = small_di if scenario == "small-di" else scenarios.load(scenario)
-    sol = BidirectionalRRT().solve(_problem(sc), Budget(time=20), np.random.default_rng(2))
+    sol = BidirectionalRRT().solve(_problem(sc), WORK, np.random.default_rng(2))
     check_solution(sol, sc)
     extra = sol.stats.extra
     assert extra["forward_nodes"] + extra["backward_nodes"] == sol.stats.nodes
@@ -284,7 +288,7 @@ def test_bidirectional_joins_the_trees_with_a_bvp(small_di):
     """Without goal samples the forward tree rarely enters the goal itself: the trees
     meet, and the bang-bang connection (durations not whole Δt) is part of the plan."""
     sol = BidirectionalRRT(goal_bias=0.0, connect_attempts=4).solve(
-        _problem(small_di), Budget(time=20), np.random.default_rng(3)
+        _problem(small_di), WORK, np.random.default_rng(3)
     )
     check_solution(sol, small_di)
     assert sol.stats.extra["solution_via"] == "bvp"
@@ -300,9 +304,7 @@ def test_connect_hook_is_used(small_di):
         calls.append((a.copy(), b.copy()))
         return shooting(problem, a, b, rng)
 
-    sol = BackwardRRT(connect=connect).solve(
-        _problem(small_di), Budget(time=20), np.random.default_rng(1)
-    )
+    sol = BackwardRRT(connect=connect).solve(_problem(small_di), WORK, np.random.default_rng(1))
     check_solution(sol, small_di)
     assert calls and all(np.array_equal(a, small_di.start) for a, _ in calls)
 
@@ -310,7 +312,7 @@ def test_connect_hook_is_used(small_di):
 @pytest.mark.parametrize("cls", [RRT, BackwardRRT, BidirectionalRRT])
 def test_same_seed_same_solution(cls, small_di):
     sols = [
-        cls().solve(_problem(small_di), Budget(time=30, iterations=1500), np.random.default_rng(7))
+        cls().solve(_problem(small_di), Budget(math.inf, iterations=1500), np.random.default_rng(7))
         for _ in range(2)
     ]
     a, b = sols
@@ -324,11 +326,11 @@ def test_same_seed_same_solution(cls, small_di):
 @pytest.mark.parametrize("name", SAMPLING_PLANNERS)
 def test_enclosed_goal_ends_unsolved_within_the_budget(name):
     sc = scenarios.load_text(ENCLOSED)
-    budget = Budget(time=1.0)
+    budget = Budget(math.inf, iterations=400)
     sol = make_planner(name).solve(_problem(sc), budget, np.random.default_rng(0))
     assert not sol.solved and sol.status == "budget-exhausted"
-    assert sol.stats.time < budget.time + 1.0
-    assert "no solution within the budget" in sol.message and sol.message.startswith("enclosed")
+    assert sol.stats.iterations == 400  # the iteration budget stopped it, all of it spent
+    assert sol.message.startswith("enclosed: no solution within the budget (iteration budget")
     assert sol.states.shape == (1, 3) and math.isinf(sol.cost)
 
 
@@ -336,30 +338,32 @@ def test_goal_in_collision_is_named():
     sc = scenarios.load_text(ENCLOSED)
     inside_wall = GoalRegion(np.array([9.0, 7.0, 0.0]), np.array([0.1, 0.1, np.inf]), (2,))
     p = PlanningProblem(_problem(sc).model, sc.start, inside_wall, name="walled")
-    sol = RRT().solve(p, Budget(time=0.5), np.random.default_rng(0))
+    sol = RRT().solve(p, Budget(math.inf, iterations=300), np.random.default_rng(0))
     assert not sol.solved and "goal region may lie in collision" in sol.message
 
 
 def test_start_in_goal_is_an_empty_trajectory(small_di):
     sc = scenarios.load_text(SMALL_DI.replace("[6.5, 1.5, 0.0, 0.0]", "[1.6, 1.5, 0.0, 0.0]"))
     for name in SAMPLING_PLANNERS:
-        sol = make_planner(name).solve(_problem(sc), Budget(time=1), np.random.default_rng(0))
+        sol = make_planner(name).solve(_problem(sc), WORK, np.random.default_rng(0))
         assert sol.solved and sol.cost == 0.0 and len(sol.actions) == 0
 
 
 def test_iteration_budget_is_kept(small_di):
     sol = RRT(batch=8).solve(
-        _problem(small_di), Budget(time=30, iterations=20), np.random.default_rng(0)
+        _problem(small_di), Budget(math.inf, iterations=20), np.random.default_rng(0)
     )
-    assert sol.stats.iterations <= 20
+    assert sol.stats.iterations == 20 and "iteration budget of 20 spent" in sol.message
 
 
 def test_anytime_rrt_keeps_the_cheapest(small_di):
     sc = small_di
-    sol = RRT().solve(_problem(sc), Budget(time=1.5, anytime=True), np.random.default_rng(0))
+    budget = Budget(math.inf, iterations=1500, anytime=True)
+    sol = RRT().solve(_problem(sc), budget, np.random.default_rng(0))
     check_solution(sol, sc)
     costs = [c for _, c in sol.stats.cost_history]
-    assert costs == sorted(costs, reverse=True) and sol.cost == costs[-1]
+    assert len(costs) >= 2 and costs == sorted(costs, reverse=True) and sol.cost == costs[-1]
+    assert sol.stats.iterations == 1500  # anytime: the whole budget was used
 
 
 def test_registry():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import itertools
+import math
 from pathlib import Path
 
 import numpy as np
@@ -32,12 +33,16 @@ def _problem(sc):
     return PlanningProblem.from_scenario(sc)
 
 
+# Iteration budgets and no wall-clock limit: the verdicts do not depend on the machine's speed.
+WORK = Budget(math.inf, iterations=20_000)
+
+
 @pytest.mark.parametrize(
     "scenario", [pytest.param("open-field", marks=pytest.mark.slow), "dubins-corridor", "small-di"]
 )
 def test_sst_solutions_replay_into_the_goal(scenario):
     sc = scenarios.load_text(SMALL_DI) if scenario == "small-di" else scenarios.load(scenario)
-    sol = SST().solve(_problem(sc), Budget(time=20), np.random.default_rng(0))
+    sol = SST().solve(_problem(sc), WORK, np.random.default_rng(0))
     check_solution(sol, sc)
     extra = sol.stats.extra
     assert extra["active"] <= extra["witnesses"]  # one active representative per witness
@@ -46,21 +51,22 @@ def test_sst_solutions_replay_into_the_goal(scenario):
 
 def test_sst_anytime_cost_never_increases():
     sc = scenarios.load("dubins-corridor")
-    sol = SST().solve(_problem(sc), Budget(time=2, anytime=True), np.random.default_rng(1))
+    budget = Budget(math.inf, iterations=1500, anytime=True)
+    sol = SST().solve(_problem(sc), budget, np.random.default_rng(1))
     check_solution(sol, sc)
     hist = sol.stats.cost_history
     costs = [c for _, c in hist]
     times = [t for t, _ in hist]
-    assert all(b < a for a, b in itertools.pairwise(costs))
+    assert len(costs) >= 2 and all(b < a for a, b in itertools.pairwise(costs))
     assert times == sorted(times) and times[0] == pytest.approx(sol.stats.time_to_first)
     assert sol.cost == pytest.approx(costs[-1]) and sol.cost <= costs[0]
-    assert sol.stats.time >= 2.0  # anytime: the whole budget was used
+    assert sol.stats.iterations == 1500  # anytime: the whole budget was used
 
 
 def test_sst_same_seed_same_solution():
     sc = scenarios.load_text(SMALL_DI)
     a, b = (
-        SST().solve(_problem(sc), Budget(time=30, iterations=800), np.random.default_rng(5))
+        SST().solve(_problem(sc), Budget(math.inf, iterations=800), np.random.default_rng(5))
         for _ in range(2)
     )
     assert a.status == b.status and a.stats.nodes == b.stats.nodes
@@ -72,7 +78,7 @@ def test_sst_keeps_the_tree_sparse():
     """Pruning keeps fewer vertices than an unpruned tree would (one per propagation)."""
     sc = scenarios.load_text(SMALL_DI)
     sol = SST(delta_s=0.6, delta_bn=1.2).solve(
-        _problem(sc), Budget(time=20, iterations=2000, anytime=True), np.random.default_rng(2)
+        _problem(sc), Budget(math.inf, iterations=2000, anytime=True), np.random.default_rng(2)
     )
     extra = sol.stats.extra
     assert extra["pruned"] > 0 and sol.stats.nodes < extra["created"]

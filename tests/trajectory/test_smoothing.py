@@ -52,7 +52,9 @@ def test_geometric_path_joins_start_and_goal_with_clearance(name, method):
 
 def test_geometric_path_from_the_sampling_planner():
     sc = scenarios.load("symmetric-room")
-    tau = geometric_path(sc, "rrt", np.random.default_rng(0), budget=5.0)
+    # No wall-clock limit: the seeded RRT's answer (160 iterations) is the same on any
+    # machine (geometric_path has no iteration budget to pass).
+    tau = geometric_path(sc, "rrt", np.random.default_rng(0), budget=math.inf)
     start, goal = _ends(sc)
     np.testing.assert_allclose(tau[0], start)
     assert np.linalg.norm(tau[-1] - goal) <= 0.5

@@ -168,10 +168,10 @@ def test_warm_start_from_the_rrt_solution(car):
     from wf_mujoco.planning import Budget, PlanningProblem, make_planner
 
     sc, opt = car
-    # an iteration budget (with time to spare) keeps the RRT's answer machine-independent
+    # an iteration budget (and no wall-clock limit) keeps the RRT's answer machine-independent
     solution = make_planner("rrt").solve(
         PlanningProblem.from_scenario(sc),
-        Budget(time=120.0, iterations=20000),
+        Budget(math.inf, iterations=20000),
         np.random.default_rng(1),
     )
     assert solution.solved, solution.message

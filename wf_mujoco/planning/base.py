@@ -31,8 +31,17 @@ STATUSES = (SOLVED, BUDGET_EXHAUSTED, SEARCH_EXHAUSTED)
 class Budget:
     """How much work a planner may do; it stops at the first limit reached.
 
+    The ``iterations`` and ``nodes`` limits count work, so a seeded planner stopped by
+    one of them gives the same answer on any machine; ``time`` counts wall-clock seconds,
+    so an answer it cuts short depends on the machine's speed and load. For results that
+    must be reproducible (tests, suites, benchmarks of search effort) give an
+    ``iterations`` or ``nodes`` limit and ``time=math.inf``.
+
     Args:
-        time: wall-clock seconds, > 0.
+        time: wall-clock seconds, > 0; ``math.inf`` for no wall-clock limit (then only
+            the other limits, the first solution or the search's exhaustion end the
+            search: a sampling planner on an unsolvable problem needs ``iterations`` or
+            ``nodes`` to stop).
         iterations: most iterations (expansions, samples), or None for no limit.
         nodes: most vertices in the tree or graph, or None for no limit.
         anytime: keep improving the cost after the first solution until the budget ends
@@ -45,9 +54,11 @@ class Budget:
     anytime: bool = False
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.time, int | float) and math.isfinite(self.time) and self.time > 0):
+        t = self.time
+        if isinstance(t, bool) or not isinstance(t, int | float) or math.isnan(t) or t <= 0:
             raise ConfigError(
-                f"Budget.time must be a finite number of seconds > 0; got {self.time!r}"
+                f"Budget.time must be a number of seconds > 0 (math.inf for no wall-clock "
+                f"limit); got {t!r}"
             )
         for key in ("iterations", "nodes"):
             v = getattr(self, key)
@@ -232,12 +243,36 @@ class Clock:
 
     def expired(self, iterations: int = 0, nodes: int = 0) -> bool:
         """Whether any limit of the budget is reached."""
+        return self.limit_reached(iterations, nodes) is not None
+
+    def batch(self, size: int, iterations: int = 0) -> int:
+        """``size`` cut to the iterations left (at least 1), so a batched planner never
+        does more iterations than the budget allows."""
+        b = self.budget.iterations
+        return max(1, size if b is None else min(size, b - iterations))
+
+    def limit_reached(self, iterations: int = 0, nodes: int = 0) -> str | None:
+        """Which limit of the budget is reached: ``"iterations"``, ``"nodes"``, ``"time"``
+        (checked in that order), or None."""
         b = self.budget
-        return (
-            self.elapsed >= b.time
-            or (b.iterations is not None and iterations >= b.iterations)
-            or (b.nodes is not None and nodes >= b.nodes)
-        )
+        if b.iterations is not None and iterations >= b.iterations:
+            return "iterations"
+        if b.nodes is not None and nodes >= b.nodes:
+            return "nodes"
+        if self.elapsed >= b.time:
+            return "time"
+        return None
+
+    def spent(self, iterations: int = 0, nodes: int = 0) -> str:
+        """The limit that stopped the search, for messages: ``"iteration budget of 500
+        spent"``, ``"node budget of 2000 spent"`` or ``"time budget of 2 s spent"``."""
+        b = self.budget
+        which = self.limit_reached(iterations, nodes)
+        if which == "iterations":
+            return f"iteration budget of {b.iterations} spent"
+        if which == "nodes":
+            return f"node budget of {b.nodes} spent"
+        return f"time budget of {b.time:g} s spent"
 
 
 def no_solution(

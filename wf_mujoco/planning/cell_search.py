@@ -352,7 +352,8 @@ class CellSearch(Planner):
                 problem,
                 stats,
                 BUDGET_EXHAUSTED,
-                f"{expansions} expansions, {tree.size} vertices at cells ({sizes})",
+                f"{clock.spent(expansions, tree.size)}: {expansions} expansions, "
+                f"{tree.size} vertices at cells ({sizes})",
             )
         else:
             sol = no_solution(
@@ -383,9 +384,8 @@ class CellSearch(Planner):
             if clock.expired(iterations=done + out["expansions"], nodes=tree.size):
                 out.update(tree=tree.freeze(), status=BUDGET_EXHAUSTED)
                 return out
-            ids = np.array(
-                [heapq.heappop(heap)[2] for _ in range(min(self.batch, len(heap)))], dtype=int
-            )
+            take = min(clock.batch(self.batch, done + out["expansions"]), len(heap))
+            ids = np.array([heapq.heappop(heap)[2] for _ in range(take)], dtype=int)
             out["expansions"] += len(ids)
             for ends, valid, samples, rows, acts, durs in self._motions(model, tree.states(ids)):
                 parents = ids[rows]

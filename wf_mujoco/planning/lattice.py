@@ -322,10 +322,14 @@ class LatticePlanner(Planner):
 
         while heap:
             if clock.expired(iterations=expansions, nodes=len(g)):
-                return finish(BUDGET_EXHAUSTED, f"{expansions} expansions, {len(g)} vertices")
+                spent = clock.spent(expansions, len(g))
+                return finish(
+                    BUDGET_EXHAUSTED, f"{spent}: {expansions} expansions, {len(g)} vertices"
+                )
             top = heap[0][:2]
             group: list[int] = []
-            while heap and heap[0][:2] == top and len(group) < self.batch:
+            size = clock.batch(self.batch, expansions)
+            while heap and heap[0][:2] == top and len(group) < size:
                 _, neg_g, _, vid = heapq.heappop(heap)
                 if closed[vid] or -neg_g != g[vid]:
                     continue  # a stale entry

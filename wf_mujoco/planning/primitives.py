@@ -129,9 +129,23 @@ class HeadingLattice:
 
     def index(self, theta: float, tol: float = 1e-9) -> int | None:
         """The heading index of angle ``theta`` [rad], or None when it is not a lattice heading."""
+        k, gap = self.nearest(theta)
+        return k if gap <= tol else None
+
+    def nearest(self, theta: float) -> tuple[int, float]:
+        """The index of the lattice heading nearest ``theta`` [rad] and its distance [rad]."""
         gap = np.abs(np.asarray(wrap_angle(self.headings - theta)))
         k = int(np.argmin(gap))
-        return k if gap[k] <= tol else None
+        return k, float(gap[k])
+
+    def neighbours(self, theta: float) -> tuple[float, float]:
+        """The lattice headings [rad] on either side of ``theta`` (clockwise, then
+        counter-clockwise); both the same heading when ``theta`` is one."""
+        diff = np.asarray(wrap_angle(self.headings - theta), dtype=float)
+        below = np.where(diff <= 0, diff, -np.inf)
+        above = np.where(diff >= 0, diff, np.inf)
+        th = self.headings
+        return float(th[int(np.argmax(below))]), float(th[int(np.argmin(above))])
 
 
 def _unicycle(system) -> str:
@@ -440,7 +454,12 @@ class StateLatticePlanner(Planner):
     """A* over a lattice :class:`PrimitiveLibrary`, cost = time [s] (Section II-D).
 
     Vertices are lattice keys ``(i, j, h)``: the position ``start + (i, j)·resolution``
-    and heading ``h``; the start's heading must be a lattice heading. A primitive's
+    and heading ``h``. The start's heading must be a lattice heading to within
+    ``heading_tol``: a heading δ off the nearest (1.5708 for π/2) is snapped to it, and
+    since the car's motions turn with the start, the trajectory replayed from the true
+    start is the lattice one rotated by δ about the start; the goal test is made on those
+    rotated states, and the path is re-checked from them (below). The goal is a region
+    and is not snapped: it must hold a lattice heading (plus δ). A primitive's
     motion is checked through the model: its states, sampled at half the model's
     resolution, are translated to the vertex and tested with ``model.valid``. The path
     found is then re-checked with ``model.propagate`` piece by piece from the replayed
@@ -458,9 +477,16 @@ class StateLatticePlanner(Planner):
         headings: 8 or 16, for the default library.
         weight: heuristic weight (> 1 trades optimality for speed).
         batch: vertices expanded together (1 = strict A* order).
+        heading_tol: how far [rad] the start heading may be from a lattice heading and
+            still be snapped to it; default 1e-3 rad (0.057°), which takes headings
+            written to 3 decimals (1.571 for π/2). Farther, ``solve`` raises a
+            ConfigError naming the nearest lattice headings.
     """
 
     name: ClassVar[str] = "state-lattice"
+
+    #: Default ``heading_tol`` [rad].
+    HEADING_TOL: ClassVar[float] = 1e-3
 
     def __init__(
         self,
@@ -470,6 +496,7 @@ class StateLatticePlanner(Planner):
         headings: int = 16,
         weight: float = 1.0,
         batch: int = 1,
+        heading_tol: float = HEADING_TOL,
     ):
         if library is not None and library.lattice is None:
             raise ConfigError("StateLatticePlanner needs a lattice library (car_lattice)")
@@ -480,8 +507,12 @@ class StateLatticePlanner(Planner):
         self.library = library
         self.resolution = resolution
         self.headings = headings
+        ok = isinstance(heading_tol, int | float) and not isinstance(heading_tol, bool)
+        if not (ok and 0 <= heading_tol < math.pi / 8):
+            raise ConfigError(f"heading_tol must be an angle in [0, π/8) rad; got {heading_tol!r}")
         self.weight = float(weight)
         self.batch = batch
+        self.heading_tol = float(heading_tol)
 
     def default_resolution(self, problem: PlanningProblem) -> float:
         """The grid side [m] used when no library or resolution is given."""
@@ -514,15 +545,10 @@ class StateLatticePlanner(Planner):
             )
         lat = lib.lattice
         stats.extra.update(primitives=len(lib), resolution=lat.resolution, headings=lat.count)
-        h0 = lat.index(problem.start[2])
-        if h0 is None:
-            raise ConfigError(
-                f"{problem.name}: the start heading {problem.start[2]:.4g} rad is not a lattice "
-                f"heading ({np.round(lat.headings, 4).tolist()}); start on one"
-            )
+        h0, snap = self._start_heading(problem, lat)
         goal = problem.goal
         th = lat.headings
-        probe = np.column_stack([np.repeat(goal.center[None, :2], lat.count, 0), th])
+        probe = np.column_stack([np.repeat(goal.center[None, :2], lat.count, 0), th + snap])
         if not in_goal(goal, probe, 0.0).any() and not np.isinf(goal.tolerance[2]):
             stats.time = clock.elapsed
             return no_solution(
@@ -546,7 +572,9 @@ class StateLatticePlanner(Planner):
         searches = 0
         while True:
             searches += 1
-            found = self._astar(problem, lib, samples, h, x0, h0, blocked, clock, expansions)
+            found = self._astar(
+                problem, lib, samples, h, x0, (h0, snap), blocked, clock, expansions
+            )
             expansions += found["expansions"]
             nodes = found["nodes"]
             stats.time = clock.elapsed
@@ -556,7 +584,8 @@ class StateLatticePlanner(Planner):
             stats.extra.update(expansions=expansions, searches=searches, blocked=len(blocked))
             if found["status"] != "solved":
                 reason = (
-                    f"{expansions} expansions, {nodes} lattice states"
+                    f"{clock.spent(expansions, nodes)}: {expansions} expansions, "
+                    f"{nodes} lattice states"
                     if found["status"] == BUDGET_EXHAUSTED
                     else f"the {nodes} lattice states reachable with these primitives hold no "
                     "goal state; try a finer resolution or more headings"
@@ -586,12 +615,29 @@ class StateLatticePlanner(Planner):
                     blocked.add(edge)
                     break
 
-    def _astar(self, problem, lib, samples, h, x0, h0, blocked, clock, done) -> dict:
+    def _start_heading(self, problem: PlanningProblem, lat: HeadingLattice) -> tuple[int, float]:
+        """The start's lattice heading index and the snap δ = start heading − it [rad]."""
+        theta = float(problem.start[2])
+        k, gap = lat.nearest(theta)
+        if gap > self.heading_tol:
+            lo, hi = lat.neighbours(theta)
+            raise ConfigError(
+                f"{problem.name}: the start heading {theta:.6g} rad is not a lattice heading "
+                f"to within heading_tol = {self.heading_tol:g} rad; the nearest are "
+                f"{lo:.6g} and {hi:.6g} rad ({lat.count} headings): start on one, use "
+                "16 headings, or raise heading_tol"
+            )
+        return k, float(wrap_angle(theta - lat.headings[k]))
+
+    def _astar(self, problem, lib, samples, h, x0, start_heading, blocked, clock, done) -> dict:
         model = problem.model
         check = _margin_check(model)
         lat = lib.lattice
         res = lat.resolution
         th = lat.headings
+        h0, snap = start_heading
+        # A start δ off its lattice heading turns the whole replayed path by δ about x0.
+        cos_d, sin_d = math.cos(snap), math.sin(snap)
         start = (0, 0, h0)
         g: dict[tuple[int, int, int], float] = {start: 0.0}
         parent: dict[tuple[int, int, int], tuple] = {start: (None, -1)}
@@ -605,7 +651,8 @@ class StateLatticePlanner(Planner):
                 out.update(status=BUDGET_EXHAUSTED, expansions=expansions, nodes=len(g))
                 return out
             group = []
-            while heap and len(group) < self.batch:
+            size = clock.batch(self.batch, done + expansions)
+            while heap and len(group) < size:
                 _, _, key = heapq.heappop(heap)
                 if key not in closed:
                     closed.add(key)
@@ -615,6 +662,11 @@ class StateLatticePlanner(Planner):
             pose = np.array([[x0[0] + k[0] * res, x0[1] + k[1] * res, th[k[2]]] for k in group])
             full = np.repeat(problem.start[None], len(group), 0)
             full[:, :3] = pose
+            if snap:
+                di, dj = pose[:, 0] - x0[0], pose[:, 1] - x0[1]
+                full[:, 0] = x0[0] + cos_d * di - sin_d * dj
+                full[:, 1] = x0[1] + sin_d * di + cos_d * dj
+                full[:, 2] = wrap_angle(pose[:, 2] + snap)
             hit = in_goal(problem.goal, full)
             if hit.any():
                 key = group[int(np.argmax(hit))]

@@ -971,8 +971,11 @@ def _solution(
     return Solution(SOLVED, states, actions, durations, cost, stats, msg)
 
 
-def _unsolved(problem, stats, goal_free: bool, what: str) -> Solution:
+def _unsolved(problem, stats, goal_free: bool, what: str, clock: Clock | None = None) -> Solution:
+    """The budget-exhausted Solution; with ``clock``, the message names the limit reached."""
     reason = f"{stats.iterations} iterations, {stats.nodes} nodes, {stats.time:.3g} s"
+    if clock is not None:
+        reason = f"{clock.spent(stats.iterations, stats.nodes)}: {reason}"
     if not goal_free:
         reason += "; no sampled goal state is free: the goal region may lie in collision"
     elif what:
@@ -1039,7 +1042,7 @@ class RRT(_TreePlanner):
         if self.keep_tree:
             stats.extra["tree"] = tree
         if best is None:
-            return _unsolved(problem, stats, goal_free, "")
+            return _unsolved(problem, stats, goal_free, "", clock)
         return _solution(problem, *best, stats)
 
 
@@ -1184,7 +1187,7 @@ class BackwardRRT(_TreePlanner):
         if self.keep_tree:
             stats.extra["tree"] = tree
         if best is None:
-            return _unsolved(problem, stats, True, f"{attempts} BVP attempts")
+            return _unsolved(problem, stats, True, f"{attempts} BVP attempts", clock)
         return _solution(problem, *best, stats, f", {attempts} BVP attempts")
 
 
@@ -1282,7 +1285,7 @@ class BidirectionalRRT(BackwardRRT):
         if self.keep_tree:
             stats.extra["tree"] = tuple(trees)
         if best is None:
-            return _unsolved(problem, stats, goal_free, f"{attempts} BVP attempts")
+            return _unsolved(problem, stats, goal_free, f"{attempts} BVP attempts", clock)
         return _solution(problem, *best, stats, f", {attempts} BVP attempts")
 
     def _try_joins(self, problem, connect, trees, nns, new, radius, rng) -> tuple[list, int]:

@@ -198,7 +198,7 @@ class SST(_TreePlanner):
             stats.extra["tree"] = tree
             stats.extra["alive"] = np.array(alive)
         if best is None:
-            return _unsolved(problem, stats, goal_free, "")
+            return _unsolved(problem, stats, goal_free, "", clock)
         return _solution(problem, *best, stats, f", {len(witnesses)} witnesses")
 
 
