@@ -1,5 +1,6 @@
 """Gymnasium interface: the API checker passes for every scenario, seeds reproduce
-episodes, and each ending (goal, collision, timeout) terminates with its reward."""
+episodes, each ending (goal, collision, timeout) terminates with its reward, and the
+shaping is potential-based: it telescopes to γ^T Φ(x_T) − Φ(x_0)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 
 from wf_mujoco import scenarios
 from wf_mujoco.assembly import make_plan
-from wf_mujoco.errors import InvalidStateError
+from wf_mujoco.errors import ConfigError, InvalidStateError
 from wf_mujoco.gym import WfEnv, env_id, register_envs
 from wf_mujoco.sim.mismatch import MismatchSpec
 from wf_mujoco.sim.world import TrueWorld
@@ -79,7 +80,7 @@ def test_same_seed_same_episode_and_it_is_the_true_world_of_that_seed(mismatch):
     for u in actions:
         world.apply(u)
         ys.append(world.observe()), xs.append(world.state())
-    np.testing.assert_array_equal(a["y"], ys)
+    np.testing.assert_array_equal(a["y"], np.asarray(ys, dtype=np.float32))
     np.testing.assert_array_equal(a["x"], xs)
 
 
@@ -138,18 +139,138 @@ def test_timeout_truncates_with_return_minus_one():
     assert rewards[-1][4]["status"] == "timeout"
 
 
-def test_shaping_adds_the_decrease_of_goal_distance():
-    sparse, shaped = WfEnv("bug-trap"), WfEnv("bug-trap", shaping=0.5)
-    _, info = shaped.reset(seed=0)
-    sparse.reset(seed=0)
-    d = info["goal_distance"]
-    for _ in range(5):
-        u = np.array([-1.0, 0.0])
+def shaped_episode(name, policy, *, scale, gamma, seed=0, **kw):
+    """One episode with and without shaping, the same seed and actions.
+
+    Returns the per-step shaping F_k (shaped − sparse reward), the goal distances
+    d(x_0) … d(x_T), the sparse rewards and the last step's flags and info.
+    """
+    sparse = WfEnv(name, **kw)
+    shaped = WfEnv(name, shaping=scale, gamma=gamma, **kw)
+    _, info0 = sparse.reset(seed=seed)
+    _, info = shaped.reset(seed=seed)
+    assert info["goal_distance"] == info0["goal_distance"]
+    d, F, r0s = [info["goal_distance"]], [], []
+    while True:
+        u = policy(info)
         _, r0, *_ = sparse.step(u)
-        _, r1, _, _, info = shaped.step(u)
-        assert r1 - r0 == pytest.approx(0.5 * (d - info["goal_distance"]))
-        d = info["goal_distance"]
-    assert d < 14.0  # from 7 m / 0.5 m away, toward the goal
+        _, r, term, trunc, info = shaped.step(u)
+        F.append(r - r0), r0s.append(r0), d.append(info["goal_distance"])
+        if term or trunc:
+            return np.array(F), np.array(d), np.array(r0s), term, info
+
+
+def telescoped(F, gamma):
+    return float(np.sum(gamma ** np.arange(len(F)) * F))
+
+
+@pytest.mark.parametrize("gamma", [0.9, 0.99, 1.0])
+@pytest.mark.parametrize(
+    ("u", "status"),
+    [([-1.0, 0.0], "collision"), ([1.0, 0.0], "collision"), ([0.0, 0.0], "timeout")],
+    ids=["into-the-trap-wall", "out-of-the-mouth-into-the-wall", "standing-still"],
+)
+def test_shaping_telescopes_to_the_potential_difference(gamma, u, status):
+    """Oracle (Ng, Harada & Russell 1999): Σ γ^k F_k = γ^T Φ(x_T) − Φ(x_0), with
+    Φ = −s·d/d₀, d₀ = 14 (bug-trap's start is 7 m from the goal, tolerance 0.5 m) and
+    Φ(x_T) = 0 when the episode terminates."""
+    scale = 0.5
+    F, d, r0, term, info = shaped_episode(
+        "bug-trap", lambda _: np.array(u), scale=scale, gamma=gamma, horizon=10.0
+    )
+    assert info["status"] == status and term == (status != "timeout")
+    T = len(F)
+    phi = -scale * d / 14.0
+    phi_T = 0.0 if term else phi[-1]
+    assert telescoped(F, gamma) == pytest.approx(gamma**T * phi_T - phi[0], abs=1e-12)
+    # step by step too: F_k = γΦ(x_{k+1}) − Φ(x_k), with the absorbing end at Φ = 0
+    phi_next = np.append(phi[1:-1], phi_T)
+    np.testing.assert_allclose(F, gamma * phi_next - phi[:-1], rtol=0, atol=1e-14)
+    if term:  # Φ(x_0) = −s at the start: every terminated episode collects exactly s
+        assert telescoped(F, gamma) == pytest.approx(scale, abs=1e-12)
+        # the ending's reward is the sparse one, plus only the refund −Φ(x_{T−1}) ≥ 0
+        assert r0[-1] == pytest.approx(-1.0 - 1.0 / 200)
+        assert F[-1] == pytest.approx(scale * d[-2] / 14.0, abs=1e-14)
+    else:
+        assert abs(telescoped(F, gamma)) <= scale
+    np.testing.assert_array_equal(r0[:-1], -1.0 / 200)
+
+
+def test_reaching_the_goal_collects_the_start_potential_and_the_goal_reward():
+    env = WfEnv("bug-trap")
+    plan = make_plan("tracker", env.scenario)
+    plan.reset(1)
+    F, d, r0, term, info = shaped_episode(
+        "bug-trap",
+        lambda info: plan.action(info["state"][None], info["time"])[0],
+        scale=0.5,
+        gamma=0.99,
+    )
+    assert term and info["status"] == "goal"
+    assert telescoped(F, 0.99) == pytest.approx(0.5, abs=1e-12)
+    assert r0[-1] == pytest.approx(1.0 - 1.0 / 1200)  # the goal reward is unchanged
+    assert 0.0 < F[-1] <= 0.5 / 14.0 * d[-2] + 1e-15
+
+
+@pytest.mark.parametrize("name", scenarios.names())
+def test_shaping_telescopes_on_every_scenario(name):
+    """Random actions from a seeded Generator, 2 s: whatever ends the episode, the
+    discounted shaping is γ^T Φ(x_T) − Φ(x_0), and bounded by s at this scale."""
+    scale, gamma = 0.5, 0.99
+    env = WfEnv(name)
+    rng = np.random.default_rng(3)
+    F, d, _, term, _ = shaped_episode(
+        name,
+        lambda _: rng.uniform(env.action_space.low, env.action_space.high),
+        scale=scale,
+        gamma=gamma,
+        horizon=2.0,
+    )
+    sc = env.scenario
+    d0 = max(sc.goal.distance(sc.start), 1.0)
+    assert env.potential_scale == d0
+    phi = -scale * d / d0
+    phi_T = 0.0 if term else phi[-1]
+    assert telescoped(F, gamma) == pytest.approx(gamma ** len(F) * phi_T - phi[0], abs=1e-12)
+    assert abs(telescoped(F, gamma)) <= scale * max(d[0], d[-1]) / d0 + 1e-12
+
+
+def test_shaping_and_gamma_are_checked():
+    with pytest.raises(ConfigError, match="gamma"):
+        WfEnv("bug-trap", shaping=0.5, gamma=0.0)
+    with pytest.raises(ConfigError, match="gamma"):
+        WfEnv("bug-trap", gamma=1.5)
+    with pytest.raises(ConfigError, match="shaping"):
+        WfEnv("bug-trap", shaping=-1.0)
+    assert WfEnv("bug-trap").gamma == 0.99
+
+
+@pytest.mark.parametrize("name", scenarios.names())
+def test_spaces_and_observations_are_float32_and_the_spec_has_the_horizon(name):
+    env = gymnasium.make(env_id(name))
+    inner = env.unwrapped
+    assert env.spec.max_episode_steps == inner.max_steps
+    tw = inner.scenario.true_world
+    assert inner.max_steps == round(tw.horizon / tw.control_period)
+    assert inner.observation_space.dtype == np.float32
+    assert inner.action_space.dtype == np.float32
+    y, _ = env.reset(seed=0)
+    assert y.dtype == np.float32
+    y, *_ = env.step(env.action_space.sample())
+    assert y.dtype == np.float32
+    env.close()
+
+
+def test_time_limit_and_env_truncate_on_the_same_step():
+    """The registered TimeLimit (1200 steps) ends bug-trap's 60 s on the env's own timeout."""
+    env = gymnasium.make(env_id("bug-trap"))
+    env.reset(seed=0)
+    u = np.zeros(2, dtype=np.float32)
+    flags = [env.step(u)[2:4] for _ in range(1199)]
+    assert not any(term or trunc for term, trunc in flags)
+    *_, term, trunc, info = env.step(u)
+    assert trunc and not term and info["status"] == "timeout"
+    env.close()
 
 
 def test_lander_thrusters_are_on_off_at_one_half():

@@ -4,14 +4,20 @@
 >>> import wf_mujoco.gym  # registers wf_mujoco/<scenario>-v0 for every built-in scenario
 >>> env = gymnasium.make("wf_mujoco/open-field-v0")
 >>> y, info = env.reset(seed=1)
->>> y.shape, sorted(info)
-((4,), ['goal_distance', 'mismatch', 'seed', 'state', 'time'])
+>>> y.shape, y.dtype, sorted(info)
+((4,), dtype('float32'), ['goal_distance', 'mismatch', 'seed', 'state', 'time'])
+>>> env.spec.max_episode_steps  # ⌈60 s horizon / 0.05 s control period⌉
+1200
 
 :class:`WfEnv` wraps one :class:`~wf_mujoco.sim.world.TrueWorld` per episode. The agent
 sees the observation y of the robot's sensors (never the true state x, which ``info``
 carries for scoring), and each step holds an action u of the simplified model for one
 control period. ``gymnasium.make("wf_mujoco.gym:wf_mujoco/<scenario>-v0")`` imports this
 module on the way.
+
+The reward is sparse (±1 at the end, −1/N per step) unless ``shaping`` is given; the
+shaping is potential-based, ``γΦ(x') − Φ(x)`` (Ng, Harada & Russell 1999), with the γ
+of the learner, so it changes no policy's ranking (see :class:`WfEnv`).
 """
 
 from __future__ import annotations
@@ -33,7 +39,7 @@ from wf_mujoco.sim.mismatch import MismatchSample, MismatchSpec, mismatch_kind
 from wf_mujoco.sim.sensors import SensorNoise, SensorSuite
 from wf_mujoco.sim.world import TrueWorld
 
-__all__ = ["NAMESPACE", "WfEnv", "env_id", "register_envs"]
+__all__ = ["DEFAULT_GAMMA", "NAMESPACE", "WfEnv", "env_id", "episode_steps", "register_envs"]
 
 NAMESPACE = "wf_mujoco"
 GOAL_REWARD = 1.0
@@ -41,29 +47,64 @@ GOAL_REWARD = 1.0
 FAILURE_REWARD = -1.0
 """Reward on the step that touches an obstacle or a wall, or on which MuJoCo diverges."""
 RENDER_MODES = ("rgb_array",)
+DEFAULT_GAMMA = 0.99
+"""The discount of the potential-based shaping; match it to the learner's γ."""
 
 
 class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
-    """A scenario executed in MuJoCo: observations y ``(p,)``, actions u ``(m,)``, float64.
+    """A scenario executed in MuJoCo: observations y ``(p,)``, actions u ``(m,)``, float32.
 
-    Spaces: ``observation_space`` is an unbounded Box over y (components named by
-    :attr:`observation_names`); ``action_space`` is ``Box(action_lower, action_upper)``
-    of the scenario's system. Actions outside it are clipped, as the executor does. The
+    Spaces: ``observation_space`` is an unbounded float32 Box over y (components named by
+    :attr:`observation_names`), and observations are float32 arrays;
+    ``action_space`` is the float32 ``Box(action_lower, action_upper)`` of the
+    scenario's system. Actions outside it are clipped, as the executor does. The
     lander's thrusters are on/off (eq. (4)): each component of u in [0, 1] is on when
     ≥ 0.5 (``binary_thrusters=False`` applies it as a throttle instead).
 
-    Reward, with N = ⌈horizon / control period⌉ steps in an episode:
-    −1/N every step, +1 on entering the goal region, −1 on a collision or divergence,
-    plus ``shaping · (d_k − d_{k+1})`` with d the goal distance
-    (:meth:`~wf_mujoco.geometry.GoalRegion.distance`, ≤ 1 inside). A timeout thus
-    returns −1, a crash between −2 and −1, reaching the goal between 0 and 1 (before
-    shaping, which is potential-based, Φ = −d, so it leaves the best undiscounted
-    policy unchanged).
+    Reward, with N = ⌈horizon / control period⌉ steps in an episode (:attr:`max_steps`):
+    −1/N every step, +1 on entering the goal region, −1 on a collision or divergence.
+    Undiscounted, a timeout thus returns −1, a crash between −2 and −1, reaching the
+    goal between 0 and 1.
+
+    Shaping (``shaping`` = s > 0) adds ``F = γ Φ(x') − Φ(x)`` on every step, the
+    potential-based shaping of Ng, Harada & Russell (1999), with the potential
+
+        Φ(x) = −s · d(x) / d₀,   d₀ = max(d(start), 1),
+
+    d the goal distance (:meth:`~wf_mujoco.geometry.GoalRegion.distance`: the largest
+    state error in units of the goal tolerance, ≤ 1 inside) and ``start`` the scenario's
+    start. Dividing by d₀ makes Φ = −s at the start on every scenario (d(start) is 14
+    tolerances on bug-trap, 123 on canyon-landing), so the shaping an episode collects
+    is O(s): it telescopes, Σₖ γᵏ Fₖ = γᵀ Φ(x_T) − Φ(x₀), which is s·d(x₀)/d₀ ≈ s for
+    every episode that terminates. With s = 0.5 (the value the PPO script uses) this
+    stays well below the ±1 of the endings, so a learner reads the shaping as a hint
+    toward the goal and the endings as what counts. Why the form matters:
+
+    - ``γ`` must be the learner's discount. Then the shaped discounted return of every
+      policy is its unshaped one plus the constant −Φ(x₀), so the optimal policy, and the
+      order of all policies, are unchanged. A γ other than the learner's γ_L adds
+      (γ − γ_L)·Φ(x') to every step: with the undiscounted ``d_k − d_{k+1}`` (γ = 1)
+      under γ_L = 0.99 a toll of 0.01·d per step, which makes crashing early pay.
+    - Φ(x') = 0 when the step terminates (goal, collision, divergence): the end of an
+      episode is an absorbing state whose potential is zero, the convention under which
+      the theorem holds on episodic tasks; SB3 and other learners do not bootstrap past
+      ``terminated`` either. A crash thus returns the remaining −Φ(x) = s·d(x)/d₀, exactly
+      what the discounted stream of shaping would have paid for staying, so it neither
+      gains nor loses from the shaping.
+    - A truncated step (timeout) keeps Φ(x') of the reached state: truncation is not an
+      absorbing state, a learner should bootstrap its value there. A return read to the
+      timeout differs from the unshaped one by γᴺ Φ(x_N) − Φ(x₀) (|γᴺ Φ| ≤ 6·10⁻⁶ · s ·
+      d/d₀ for N = 1200, γ = 0.99).
+
+    The shaping uses the true state x, never y: it is the trainer's, not the robot's.
 
     An episode terminates on the goal, a collision (also one at the start) or divergence
     (``info["status"]`` is ``goal``, ``collision`` or ``diverged``, ``info["reason"]`` a
     sentence), and is truncated after N steps (``status`` ``timeout``). On divergence a
-    non-finite observation is replaced by the previous one.
+    non-finite observation is replaced by the previous one. The registered ids carry
+    ``max_episode_steps`` = N of the scenario's own horizon, so ``gymnasium.make``'s
+    TimeLimit truncates on the same step as the env; with a longer ``horizon=`` pass
+    ``max_episode_steps=`` (or -1) to ``gymnasium.make`` as well.
 
     Seeding: ``reset(seed=s)`` builds ``TrueWorld(scenario, seed=s)`` (mismatch sample,
     initial-state error and sensor noise stream all follow from s), so an episode with a
@@ -81,7 +122,9 @@ class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         sensors: the robot's sensors (:func:`~wf_mujoco.sim.world.default_sensors` if None).
         noise: the sensors' nominal noise (see :func:`~wf_mujoco.sim.world.base_noise`).
         horizon: the longest episode [s]; the scenario's true-world horizon by default.
-        shaping: weight of the goal-distance progress term (0: sparse reward).
+        shaping: the scale s ≥ 0 of the potential Φ (0: the sparse reward); 0.5 keeps
+            an episode's shaping at about half of the goal reward.
+        gamma: the discount γ ∈ (0, 1] of the shaping, which must equal the learner's.
         binary_thrusters: threshold the thrusters at 0.5 of a system tagged "thrusters"
             (the lander; ignored by other systems).
         render_mode: None or ``"rgb_array"`` (``(height, width, 3)`` uint8 frames).
@@ -101,6 +144,7 @@ class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         noise: SensorNoise | dict[str, float] | None = None,
         horizon: float | None = None,
         shaping: float = 0.0,
+        gamma: float = DEFAULT_GAMMA,
         binary_thrusters: bool = True,
         render_mode: str | None = None,
         camera: str = "track",
@@ -116,8 +160,16 @@ class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.camera, self.width, self.height = camera, width, height
         self.shaping = float(shaping)
-        if not math.isfinite(self.shaping):
-            raise ConfigError(f"shaping must be a finite weight, got {shaping!r}")
+        if not (math.isfinite(self.shaping) and self.shaping >= 0):
+            raise ConfigError(f"shaping must be a finite scale ≥ 0, got {shaping!r}")
+        self.gamma = float(gamma)
+        if not (0 < self.gamma <= 1):
+            raise ConfigError(
+                f"gamma must be in (0, 1], the learner's discount (e.g. 0.99), got {gamma!r}"
+            )
+        # d₀: Φ is −shaping at the scenario's start; max(…, 1) keeps it finite and
+        # positive when the start is in the goal region (d ≤ 1 there).
+        self.potential_scale = max(float(self.scenario.goal.distance(self.scenario.start)), 1.0)
         self._sensors, self._noise = sensors, noise
         self.horizon = float(self.scenario.true_world.horizon if horizon is None else horizon)
         if not (math.isfinite(self.horizon) and self.horizon > 0):
@@ -129,26 +181,30 @@ class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._world = self._make_world(0, reuse=False)
         self._reuse = _same_geometry(self.mismatch)
         self.control_period = self._world.control_period
-        self.max_steps = max(1, math.ceil(self.horizon / self.control_period - 1e-9))
+        self.max_steps = episode_steps(self.horizon, self.control_period)
         self.observation_names: tuple[str, ...] = tuple(self._world.observation_names)
         self.observation_space = spaces.Box(
-            -np.inf, np.inf, shape=(len(self.observation_names),), dtype=np.float64
+            -np.inf, np.inf, shape=(len(self.observation_names),), dtype=np.float32
         )
         self.action_space = spaces.Box(
-            np.asarray(system.action_lower, dtype=np.float64),
-            np.asarray(system.action_upper, dtype=np.float64),
-            dtype=np.float64,
+            np.asarray(system.action_lower, dtype=np.float32),
+            np.asarray(system.action_upper, dtype=np.float32),
+            dtype=np.float32,
         )
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_period}
         self._steps: int | None = None  # None until the first reset
-        self._distance = math.nan
-        self._last_obs = np.zeros(len(self.observation_names))
+        self._potential = 0.0
+        self._last_obs = np.zeros(len(self.observation_names), dtype=np.float32)
         self._frames: Iterator[np.ndarray] | None = None
 
     @property
     def world(self) -> TrueWorld:
         """The current episode's true world."""
         return self._world
+
+    def potential(self, goal_distance: float) -> float:
+        """Φ = −shaping · d / d₀ of a state at goal distance d (0 without shaping)."""
+        return -self.shaping * goal_distance / self.potential_scale if self.shaping else 0.0
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -169,7 +225,7 @@ class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._steps = 0
         y = self._observe()
         info = self._info()
-        self._distance = info["goal_distance"]
+        self._potential = self.potential(info["goal_distance"])
         info.update(mismatch=self._world.sample.to_dict(), seed=world_seed)
         return y, info
 
@@ -193,11 +249,11 @@ class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._steps += 1
         y, info = self._observe(), self._info()
         status, reason = _ending(world, info["state"], self.scenario)
-        reward = -1.0 / self.max_steps
-        distance = info["goal_distance"]
-        if self.shaping and math.isfinite(distance) and math.isfinite(self._distance):
-            reward += self.shaping * (self._distance - distance)
-        self._distance = distance
+        terminated = status is not None
+        # Φ = 0 on the absorbing end (a diverged state has no distance anyway).
+        potential = 0.0 if terminated else self.potential(info["goal_distance"])
+        reward = -1.0 / self.max_steps + (self.gamma * potential - self._potential)
+        self._potential = potential
         if status == "goal":
             reward += GOAL_REWARD
         elif status in ("collision", "diverged"):
@@ -209,7 +265,6 @@ class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._last_obs = y.copy()
         if status is not None:
             info.update(status=status, reason=reason)
-        terminated = status in ("goal", "collision", "diverged")
         return y, float(reward), terminated, status == "timeout", info
 
     def render(self) -> np.ndarray | None:
@@ -245,7 +300,7 @@ class WfEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         )
 
     def _observe(self) -> np.ndarray:
-        return np.array(self._world.observe(), dtype=np.float64)
+        return np.array(self._world.observe(), dtype=np.float32)
 
     def _info(self) -> dict[str, Any]:
         x = np.array(self._world.state(), dtype=float)
@@ -298,13 +353,27 @@ def env_id(scenario: str) -> str:
     return f"{NAMESPACE}/{scenario}-v0"
 
 
+def episode_steps(horizon: float, control_period: float) -> int:
+    """N = ⌈horizon / control period⌉ (at least 1): the steps of a full episode."""
+    return max(1, math.ceil(horizon / control_period - 1e-9))
+
+
 def register_envs() -> list[str]:
-    """Register every built-in scenario with Gymnasium (idempotent); returns the ids."""
+    """Register every built-in scenario with Gymnasium (idempotent); returns the ids.
+
+    Each spec's ``max_episode_steps`` is the N of the scenario's horizon and control period.
+    """
     ids = []
     for name in scenarios.names():
         id_ = env_id(name)
         if id_ not in gymnasium.registry:
-            gymnasium.register(id_, entry_point=f"{__name__}:WfEnv", kwargs={"scenario": name})
+            tw = scenarios.load(name).true_world
+            gymnasium.register(
+                id_,
+                entry_point=f"{__name__}:WfEnv",
+                kwargs={"scenario": name},
+                max_episode_steps=episode_steps(tw.horizon, tw.control_period),
+            )
         ids.append(id_)
     return ids
 
