@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -11,7 +10,6 @@ import pytest
 from wf_mujoco import scenarios
 from wf_mujoco.assembly import make_plan
 from wf_mujoco.errors import ConfigError, InfeasibleProblemError
-from wf_mujoco.feedback import planned
 from wf_mujoco.feedback.planned import periods_of, solve_scenario
 from wf_mujoco.planning import replay
 from wf_mujoco.sensing.base import PerfectState
@@ -65,14 +63,11 @@ def test_failures_say_why():
         make_plan("planner", sc, planner="cell-search", execution="teleport")
 
 
-def test_replanning_with_a_section_ii_planner_plans_from_the_current_state(monkeypatch):
+def test_replanning_with_a_section_ii_planner_plans_from_the_current_state():
     """The replanner's paths come from the RRT: from the queried state into the goal."""
-    # The replanning plan has no iteration parameter: its planner calls get one here, and
-    # budget=math.inf lifts the wall-clock limit, so every replan is machine-independent.
-    with_iterations = functools.partial(planned.solve_scenario, iterations=30_000)
-    monkeypatch.setattr(planned, "solve_scenario", with_iterations)
+    # budget=math.inf lifts the wall-clock limit: every replan stops on iterations alone.
     sc = scenarios.load("bug-trap")
-    plan = make_plan("replanning", sc, planner="rrt", budget=math.inf)
+    plan = make_plan("replanning", sc, planner="rrt", budget=math.inf, iterations=30_000)
     np.testing.assert_allclose(plan.path[0], sc.start[:2])
     assert (np.abs(plan.path[-1] - sc.goal.center[:2]) <= sc.goal.tolerance[:2]).all()
     query = sc.start.copy()

@@ -54,7 +54,7 @@ def test_geometric_path_from_the_sampling_planner():
     sc = scenarios.load("symmetric-room")
     # No wall-clock limit: the seeded RRT's answer (160 iterations) is the same on any
     # machine (geometric_path has no iteration budget to pass).
-    tau = geometric_path(sc, "rrt", np.random.default_rng(0), budget=math.inf)
+    tau = geometric_path(sc, "rrt", np.random.default_rng(0), budget=math.inf, iterations=20_000)
     start, goal = _ends(sc)
     np.testing.assert_allclose(tau[0], start)
     assert np.linalg.norm(tau[-1] - goal) <= 0.5

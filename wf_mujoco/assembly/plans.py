@@ -17,7 +17,8 @@ Names:
   blindly (the plan a model-based planner hands over without feedback);
 - ``replanning``: the tracker, planning a new grid path from the current state whenever
   it leaves a tube around its path (parameters ``tube`` [m], ``min_interval`` [s]), or a
-  new Section II planner's path (``planner = "rrt"``, ``budget`` [s] per replan);
+  new Section II planner's path (``planner = "rrt"``, ``budget`` [s] and ``iterations``
+  per replan);
 - ``navigation-function``: descent of the exact Euclidean cost-to-go (visibility graph)
   or its fast-marching approximation (``method = "fast-marching"``), Fig. 12, for the
   double integrator and the cars; for a goal pose, cars descend to a pre-goal point
@@ -25,7 +26,7 @@ Names:
 - ``triangulation``: the constant-per-triangle (``smooth = false``) or blended vector
   field over a constrained triangulation of the free space, Fig. 11;
 - ``planner``: a Section II planner's solution (``planner = "rrt" | "sst" | "lattice" |
-  "cell-search" | ...``, ``budget`` [s], ``seed``) replayed open loop
+  "cell-search" | ...``, ``budget`` [s], ``iterations``, ``seed``) replayed open loop
   (``execution = "open-loop"``) or tracked along its path (``"tracker"``);
 - ``pipeline``: Fig. 1's decoupled pipeline: a geometric path, CasADi smoothing, time
   scaling, then a tracker (``tracker = "tvlqr" | "stanley" | "pure-pursuit"``); a step
@@ -133,9 +134,15 @@ def _replanning(
     min_interval: float = 1.0,
     planner: str | None = None,
     budget: float = 2.0,
+    iterations: int | None = None,
     **params: Any,
 ) -> Plan:
-    """The tracker, re-planning from the current state whenever it leaves a tube."""
+    """The tracker, re-planning from the current state whenever it leaves a tube.
+
+    With a Section II ``planner``, each replan has ``budget`` seconds and at most
+    ``iterations`` iterations; give ``iterations`` (and a generous ``budget``) for
+    rollouts that do not depend on the machine's speed.
+    """
     from wf_mujoco.feedback.replanning import Replanner
 
     system = scenario.system
@@ -157,7 +164,9 @@ def _replanning(
         state = sc.start if state is None else sc.system.wrap(state)
         # The planner's seed follows from the state, so a rollout replays exactly.
         seed = int(np.abs(np.round(1e3 * state)).sum()) % 2**31
-        sol = solve_scenario(sc, planner, budget=budget, seed=seed, start=state)
+        sol = solve_scenario(
+            sc, planner, budget=budget, iterations=iterations, seed=seed, start=state
+        )
         return sol.states[:, [ix, iy]]
 
     return Replanner(scenario, plan_path, make_tracker, tube=tube, min_interval=min_interval)

@@ -151,6 +151,7 @@ def geometric_path(
     *,
     clearance: float | None = None,
     budget: float = 10.0,
+    iterations: int | None = None,
 ) -> np.ndarray:
     """Step 1: a collision-free polyline τ ``(K, 2)`` [m] from the start's position to the goal's.
 
@@ -166,6 +167,8 @@ def geometric_path(
             cover discs (:func:`body_discs`) plus 0.05 m. The visibility and grid methods
             try 1.5×, 1.25×, 1.1× and 1× of it, keeping the first that connects.
         budget: wall-clock seconds of the sampling planner.
+        iterations: most iterations of the sampling planner; with ``budget=math.inf``
+            the path does not depend on the machine's speed.
 
     Raises:
         ConfigError: unknown method, or the sampling planner is not available.
@@ -178,7 +181,7 @@ def geometric_path(
     start = np.asarray(scenario.start, dtype=float)[[ix, iy]]
     goal = np.asarray(scenario.goal.center, dtype=float)[[ix, iy]]
     if method == "rrt":
-        return _sampled_path(scenario, rng, budget)
+        return _sampled_path(scenario, rng, budget, iterations)
     methods = ["visibility", "grid"] if method == "auto" else [method]
     if method == "auto" and any(o.circles for o in scenario.workspace.obstacles):
         methods = ["grid"]  # grown discs give the visibility graph hundreds of nodes
@@ -219,13 +222,13 @@ def _visibility_path(workspace, start: np.ndarray, goal: np.ndarray, radius: flo
     raise InfeasibleProblemError("the visibility graph path does not reach the goal")
 
 
-def _sampled_path(scenario, rng, budget: float) -> np.ndarray:
+def _sampled_path(scenario, rng, budget: float, iterations: int | None) -> np.ndarray:
     from wf_mujoco.planning import Budget, PlanningProblem, make_planner
 
     planner = make_planner("rrt")
     problem = PlanningProblem.from_scenario(scenario)
     rng = rng if rng is not None else np.random.default_rng(0)
-    solution = planner.solve(problem, Budget(time=float(budget)), rng)
+    solution = planner.solve(problem, Budget(time=float(budget), iterations=iterations), rng)
     if not solution.solved:
         raise InfeasibleProblemError(solution.message or f"{scenario.name}: rrt found no path")
     ix, iy = scenario.system.config_indices[:2]
