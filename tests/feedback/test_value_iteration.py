@@ -82,12 +82,13 @@ def test_policy_iteration_agrees_with_value_iteration():
 def test_dijkstra_like_agrees_within_interpolation_error():
     vi, grid = solve_di(41)
     dl, _ = solve_di(41, method=dijkstra_like)
-    finite = np.isfinite(vi.values) & np.isfinite(dl.values)
-    assert finite.sum() > 0.9 * np.isfinite(vi.values).sum()
+    np.testing.assert_array_equal(np.isfinite(vi.values), np.isfinite(dl.values))
+    finite = np.isfinite(vi.values)
     gap = np.abs(dl.values[finite] - vi.values[finite])
-    # Measured on 41²: median gap 0.24 s, 95th percentile 0.52 s, max 0.81 s, the
+    # Measured on 41²: median gap 0.27 s, 95th percentile 0.53 s, max 0.81 s, the
     # Dijkstra-like G below VI's (it leaves out the dearer corners); against the
-    # bang-bang time its mean error is 0.47 s, VI's 0.26 s (max 1.34 s vs 0.71 s).
+    # bang-bang time its mean error is 0.47 s, VI's 0.26 s. Both run on the same
+    # reachable set, so they are finite at the same states.
     assert np.median(gap) < 0.35 and np.percentile(gap, 95) < 0.7
     assert np.all(dl.values[finite] <= vi.values[finite] + 0.1)
     assert di_error(dl, grid).mean() < 2.5 * di_error(vi, grid).mean()
@@ -224,9 +225,10 @@ def test_slip_noise_raises_the_expected_cost_to_go():
     det, _ = solve_di(31)
     slip, _ = solve_di(31, noise=[Outcome(0.8), Outcome(0.2, action_scale=0.5)])
     both = np.isfinite(det.values) & np.isfinite(slip.values)
-    # Measured: 103 of the 665 deterministic finite states stay finite under slip (the
-    # half-strength outcome lands between velocity points, widening the support).
-    assert both.sum() > 50
+    # Measured: 601 of the 769 deterministic finite states stay finite under slip (103 of
+    # 665 under the strict rule, where any ∞ corner of the half-strength outcome, which
+    # lands between velocity points, made the step ∞).
+    assert both.sum() > 500
     assert np.mean(slip.values[both] - det.values[both]) > 0.01
     assert np.all(slip.values[both] >= det.values[both] - 0.05)
 

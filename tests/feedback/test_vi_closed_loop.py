@@ -35,8 +35,9 @@ def _assert_reached_without_collision(sc, plan, rollout, predicted_slack: float)
 
 def test_reeds_shepp_car_parallel_parks_without_touching_a_car_or_the_curb():
     """The known failure this guards: with only step endpoints checked, the plan reversed
-    into a wall; every step is now checked along its arc. Measured: goal at 15.9 s
-    (G*(x_I) = 13.6 s), 222 k states, ~5 s to plan."""
+    into a wall; every step is now checked along its arc. Measured: goal at 15.4 s
+    (G*(x_I) = 13.4 s; 15.9 s and 13.6 s under the strict ∞ rule), 222 k states, ~5 s
+    to plan."""
     sc, plan, rollout = _closed_loop("parallel-parking")
     _assert_reached_without_collision(sc, plan, rollout, 1.5)
     assert np.any(rollout.actions[:, 0] < 0), "the car parks by reversing"
@@ -66,7 +67,8 @@ def test_differential_drive_finds_its_way_through_the_maze():
 
 def test_lander_lands_in_the_canyon_on_kalman_estimates():
     """4-D grid (61 × 85 × 9 × 9, 420 k states), throttles that change the velocity by
-    one cell per step. Measured: landed at 19.5 s (G*(x_I) = 12.1 s), ~5 s to plan."""
+    one cell per step. Measured: landed at 16.4 s (G*(x_I) = 11.8 s; 19.5 s and 12.1 s
+    under the strict ∞ rule), ~5 s to plan."""
     sc, plan, rollout = _closed_loop("canyon-landing", "kalman")
     _assert_reached_without_collision(sc, plan, rollout, 2.0)
     assert plan.value_function.grid.shape[1] < 100  # a coarse grid from the goal's size

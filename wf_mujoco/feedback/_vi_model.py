@@ -6,7 +6,9 @@ once; their multilinear weights form a sparse matrix P_u (``size × size``), so
 actions θ (eq. (11)) P_u is the probability-weighted sum of the matrices of each θ, so
 ``P_u @ G = Σ_θ P(θ) G(f(x, u, θ))``. Pairs (x, u) whose step collides anywhere along
 the motion (checked at sub-samples of the step, :mod:`._vi_collision`) or leaves the
-grid have cost ∞ and an empty row; so do goal states (termination).
+grid have cost ∞ and an empty row; so do goal states (termination). With two or more
+outcomes the model also keeps each outcome's own rows (:attr:`TransitionModel.outcome_matrix`),
+which the reachability of :mod:`._vi_reach` treats one outcome at a time.
 
 Speed: the matrices are built with array arithmetic only (no per-state Python), with
 int32 indices, optionally float32 weights; a sweep of eq. (9) is one compiled pass over
@@ -61,6 +63,11 @@ class TransitionModel:
         build_time: wall time of the precomputation (s).
         collision_samples: ``(k,)`` states checked along each step of each action.
         threads: threads of a sweep (:func:`default_threads` unless set).
+        outcome_matrix: with ``m ≥ 2`` nature outcomes, csr ``(k·m·size, size)`` float64:
+            row ``(a·m + t)·size + x`` holds the interpolation weights of outcome t alone
+            (summing to 1, not scaled by P(θ_t)), empty where the step is invalid; None
+            for a deterministic model (:attr:`matrix` is then its one outcome).
+        outcome_probabilities: ``(m,)`` P(θ_t) of those rows, or None.
 
     A sweep reads the rows state-major (:meth:`state_major`, made on first use and kept:
     as much memory again as :attr:`matrix_bytes`).
@@ -77,6 +84,8 @@ class TransitionModel:
     build_time: float
     collision_samples: np.ndarray = field(default=None)  # type: ignore[assignment]
     threads: int = field(default_factory=default_threads)
+    outcome_matrix: sp.csr_matrix | None = None
+    outcome_probabilities: np.ndarray | None = None
     _state_major: StateMajor | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -87,6 +96,11 @@ class TransitionModel:
     def n_actions(self) -> int:
         """k = |U_d|."""
         return self.actions.shape[0]
+
+    @property
+    def n_outcomes(self) -> int:
+        """m, the nature outcomes with their own rows (1 for a deterministic model)."""
+        return 1 if self.outcome_probabilities is None else len(self.outcome_probabilities)
 
     @property
     def dtype(self) -> np.dtype:
@@ -238,6 +252,7 @@ def build_model(
         indices = _gather_parts([i for p in parts for i in p[1]], itype, pool)
         data = _gather_parts([w for p in parts for w in p[2]], dtype_, pool)
         cost = _gather_parts([p[3] for p in parts], dtype_, pool)
+    outcome_matrix = _outcome_matrix([p[4] for p in parts], size) if len(outcomes) > 1 else None
     del parts
     matrix = sp.csr_matrix((data, indices, indptr), shape=(k * size, size))
     return TransitionModel(
@@ -252,6 +267,31 @@ def build_model(
         build_time=time.perf_counter() - start,
         collision_samples=samples,
         threads=n_threads,
+        outcome_matrix=outcome_matrix,
+        outcome_probabilities=(
+            None if outcome_matrix is None else np.array([o.probability for o in outcomes])
+        ),
+    )
+
+
+def _outcome_matrix(blocks: list[list[list[tuple]]], size: int) -> sp.csr_matrix:
+    """The per-outcome rows ``(a·m + t)·size + x`` from ``blocks[a][b][t]`` = (entries per
+    row, indices, weights) of action a, row block b, outcome t."""
+    counts, indices, data = [], [], []
+    for per_action in blocks:
+        m = len(per_action[0])
+        for t in range(m):
+            for block in per_action:
+                c, i, w = block[t]
+                counts.append(c)
+                indices.append(i)
+                data.append(w)
+    counts_all = np.concatenate(counts)
+    indptr = np.zeros(counts_all.size + 1, dtype=np.int64)
+    np.cumsum(counts_all, out=indptr[1:])
+    return sp.csr_matrix(
+        (np.concatenate(data), np.concatenate(indices), indptr),
+        shape=(counts_all.size, size),
     )
 
 
@@ -281,8 +321,9 @@ def _action_block(
     samples: int,
     clearance: np.ndarray | None,
     reach: float | None,
-) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray], np.ndarray]:
-    """P_u's rows of one action: entries per row, index and weight blocks, l(x, u) (∞ if invalid).
+) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray], np.ndarray, list]:
+    """P_u's rows of one action: entries per row, index and weight blocks, l(x, u) (∞ if
+    invalid), and per row block the rows of each outcome alone (empty with one outcome).
 
     ``valid`` ``(size,)``: the grid points whose steps may be finite (free, not goal).
     """
@@ -292,18 +333,19 @@ def _action_block(
         raise ConfigError("stage_cost must be >= 0 and not NaN; shift it by a constant")
     valid = valid.copy()
     counts = np.zeros(size, dtype=np.int32)
-    index_parts, weight_parts = [], []
+    index_parts, weight_parts, outcome_parts = [], [], []
     # Blocks of grid points keep the temporaries (2^n corners per state) in cache.
     for s0 in range(0, size, BUILD_BLOCK):
         s1 = min(size, s0 + BUILD_BLOCK)
-        c, i, w = _block_rows(
+        c, i, w, per_outcome = _block_rows(
             system, grid, points, s0, s1, u, dt, outcomes, valid, checker, samples,
             clearance, reach,
         )  # fmt: skip
         counts[s0:s1] = c
         index_parts.append(i)
         weight_parts.append(w)
-    return counts, index_parts, weight_parts, np.where(valid, cost, np.inf)
+        outcome_parts.append(per_outcome)
+    return counts, index_parts, weight_parts, np.where(valid, cost, np.inf), outcome_parts
 
 
 BUILD_BLOCK = 1 << 15
@@ -324,11 +366,13 @@ def _block_rows(
     samples: int,
     clearance: np.ndarray | None,
     reach: float | None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows ``s0 .. s1`` of P_u: entries per row, indices, weights; clears ``valid`` there."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+    """Rows ``s0 .. s1`` of P_u: entries per row, indices, weights, and (with two or more
+    outcomes) each outcome's own (entries per row, indices, unscaled weights); clears
+    ``valid`` there."""
     pts = points[s0:s1]
     ok = valid[s0:s1]  # a view: the checks below clear it in place
-    index_parts, weight_parts = [], []
+    index_parts, weight_parts, raw_parts = [], [], []
     for outcome in outcomes:
         x_next = successors(system, pts, u, dt, outcome)
         index, weight, inside = grid.corners(x_next)
@@ -341,7 +385,15 @@ def _block_rows(
             )  # fmt: skip
             ok[rows[~free]] = False
         index_parts.append(index)
+        raw_parts.append(weight)
         weight_parts.append(weight if outcome.probability == 1.0 else weight * outcome.probability)
+    per_outcome = []
+    if len(outcomes) > 1:
+        for index_t, weight_t in zip(index_parts, raw_parts, strict=True):
+            keep_t = (weight_t > 0.0) & ok[:, None]
+            per_outcome.append(
+                (np.count_nonzero(keep_t, axis=1), index_t[keep_t], weight_t[keep_t])
+            )
     index = index_parts[0] if len(index_parts) == 1 else np.concatenate(index_parts, axis=1)
     weight = weight_parts[0] if len(weight_parts) == 1 else np.concatenate(weight_parts, axis=1)
     keep = weight > 0.0
@@ -361,7 +413,7 @@ def _block_rows(
         start = np.repeat(merged.indptr[:-1], counts)
         flip = start + np.repeat(merged.indptr[1:], counts) - 1 - np.arange(merged.nnz)
         indices, data = merged.indices[flip], merged.data[flip]
-    return counts, indices, data
+    return counts, indices, data, per_outcome
 
 
 def _samples(collision_samples: int | Sequence[int], k: int) -> np.ndarray:

@@ -104,6 +104,51 @@ def sweep_rows(indptr, indices, data, cost, values, out, goal, terminal, s0, s1)
 
 
 @numba.njit(nogil=True, cache=True)
+def reach_rows(indptr, indices, data, valid, m, values, out, goal, s0, s1):
+    """``out[s0:s1]`` ← ``max_a min_t Σ_c w^t_c P(c)`` (0 without a valid action, 1 on
+    X_G): a sweep of the reach probability of
+    :func:`~wf_mujoco.feedback._vi_reach.reach_probability`.
+
+    ``indptr, indices, data``: a state-major CSR whose rows ``(x·k + a)·m + t`` hold
+    outcome t of action a at x (``m = 1``: the model's own state-major rows); ``valid``
+    ``(k·size,)`` bool in the order ``x·k + a``; ``values``, ``out`` ``(size,)`` float64
+    in [0, 1], distinct; ``goal`` sorted goal indices (int64). Each row's sum is divided
+    by its weights' sum (1 up to rounding: float32 weights summing to 1 + 1e-7 would
+    otherwise let P creep up around a loop), and the result never falls below ``values``
+    (the iteration rises from a sub-solution, so a fall is rounding). Returns
+    max |out − values| over the block.
+    """
+    size = values.shape[0]
+    k = valid.shape[0] // size
+    resid = 0.0
+    gi = np.searchsorted(goal, s0)
+    n_goal = goal.shape[0]
+    for i in range(s0, s1):
+        best = 0.0
+        if gi < n_goal and goal[gi] == i:
+            best = 1.0
+            gi += 1
+        else:
+            for a in range(k):
+                if not valid[i * k + a]:
+                    continue
+                worst = 1.0
+                for t in range(m):
+                    r = (i * k + a) * m + t
+                    acc = 0.0
+                    total = 0.0
+                    for j in range(indptr[r], indptr[r + 1]):
+                        acc += data[j] * values[indices[j]]
+                        total += data[j]
+                    worst = min(worst, acc / total if total > 0.0 else 0.0)
+                best = max(best, worst)
+            best = max(best, values[i])
+        out[i] = best
+        resid = max(resid, abs(best - values[i]))
+    return resid
+
+
+@numba.njit(nogil=True, cache=True)
 def _copy_rows(indptr, indices, data, new_indptr, new_indices, new_data, size, s0, s1):
     """Rows ``a·size + x`` of the action-major CSR into rows ``x·k + a``, for x in s0..s1."""
     k = (indptr.shape[0] - 1) // size

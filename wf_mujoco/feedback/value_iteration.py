@@ -7,6 +7,13 @@ sparse matrix–vector products until G stops changing; with a noise model the s
 term is the expectation of eq. (11). :func:`policy_iteration` and :func:`dijkstra_like`
 solve the same discretised problem by the other two methods the text names. The plan of
 eq. (8), ``u* = argmin_u l(x, u) + G*(f_d(x, u))``, is :meth:`ValueFunction.policy`.
+
+Where G* = ∞: a step's interpolation is read as a lottery over its cell's corners, and
+a state is finite where that chain reaches X_G with probability ≥ ``reach_threshold``
+(0.5); a step is interpolated over its corners in that set, renormalised. The strict
+rule (∞ as soon as one corner is ∞, ``reach_threshold=1``) lets the ∞ set creep a cell
+per step past the truly unreachable set; see :mod:`._vi_reach` for the rule, why its ∞
+set converges to the true one as the grid is refined, and what ∞ means with noise.
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback._vi_collision import StepChecker
 from wf_mujoco.feedback._vi_grid import Grid
 from wf_mujoco.feedback._vi_model import TransitionModel, build_model
-from wf_mujoco.feedback._vi_reach import proper_states
+from wf_mujoco.feedback._vi_reach import REACH_EPS, proper_states, reachable_model
 from wf_mujoco.feedback._vi_stage import (
     STAGE_COSTS,
     Outcome,
@@ -74,6 +81,13 @@ class ValueFunction:
         stats: solver statistics (iterations, residuals, times, sizes, memory).
         collision_samples: ``(k,)`` states checked along a step of each action (the
             endpoint included), as in the model the values were solved on.
+        reach: ``(size,)`` the interpolation chain's probability of reaching X_G
+            (:func:`~wf_mujoco.feedback._vi_reach.reach_probability`), or None with the
+            strict rule.
+        reach_threshold: p̄; with ``reach`` a step is finite when each outcome's
+            interpolated reach is ≥ p̄, its G interpolated over the finite corners and
+            renormalised, as in the model G was solved on (1: the strict rule, G(f) = ∞
+            as soon as a corner of positive weight is ∞).
     """
 
     system: Any
@@ -86,6 +100,8 @@ class ValueFunction:
     is_free: Any = None
     stats: dict[str, Any] = field(default_factory=dict)
     collision_samples: np.ndarray | None = None
+    reach: np.ndarray | None = None
+    reach_threshold: float = 1.0
 
     def __post_init__(self) -> None:
         k = self.actions.shape[0]
@@ -93,15 +109,34 @@ class ValueFunction:
         self.collision_samples = np.broadcast_to(np.asarray(samples, np.int64), (k,)).copy()
 
     def __call__(self, states: ArrayLike) -> np.ndarray:
-        """Interpolated G* ``(N,)`` at ``states`` ``(N, n)``; ∞ outside the grid or unreachable."""
+        """Interpolated G* ``(N,)`` at ``states`` ``(N, n)``; ∞ outside the grid or unreachable.
+
+        With :attr:`reach`: ∞ where the interpolated reach is below :attr:`reach_threshold`,
+        else G over the cell's finite corners, renormalised (the rule G was solved with).
+        """
         x = np.asarray(states, dtype=float).reshape(-1, self.grid.ndim)
-        return self.grid.interpolate(self.values, x)
+        return self._interpolate(x)
+
+    def _interpolate(self, x: np.ndarray) -> np.ndarray:
+        if self.reach is None or self.reach_threshold >= 1.0:
+            return self.grid.interpolate(self.values, x)
+        index, weight, inside = self.grid.corners(x)
+        g = self.values[index]
+        finite = np.isfinite(g)
+        kept = np.where(finite, weight, 0.0)
+        total = kept.sum(axis=1)
+        reach = (weight * self.reach[index]).sum(axis=1)
+        ok = inside & (total > 0.0) & (reach >= (self.reach_threshold - REACH_EPS) * weight.sum(1))
+        out = np.full(x.shape[0], np.inf)
+        out[ok] = (kept[ok] * np.where(finite[ok], g[ok], 0.0)).sum(axis=1) / total[ok]
+        return out
 
     def q_values(self, states: ArrayLike) -> np.ndarray:
         """``(N, k)`` l(x, u) + E G*(f(x, u, θ)) for every action of U_d (eqs. (8), (11)).
 
         A step that collides at any of its ``collision_samples`` states costs ∞, as in
-        the model G* was solved on.
+        the model G* was solved on; so does one with an outcome of too little reach
+        (see :attr:`reach_threshold`).
         """
         x = np.asarray(states, dtype=float).reshape(-1, self.grid.ndim)
         n_states, k = x.shape[0], self.actions.shape[0]
@@ -112,7 +147,7 @@ class ValueFunction:
             if outcome.probability == 0.0:
                 continue
             ends = np.stack([successors(self.system, x, u, self.dt, outcome) for u in self.actions])
-            g = self(ends.reshape(-1, self.grid.ndim)).reshape(k, n_states)
+            g = self._interpolate(ends.reshape(-1, self.grid.ndim)).reshape(k, n_states)
             if checker is not None:
                 free = checker.steps_free(
                     self.system, x, self.actions, self.dt, outcome, self.collision_samples, ends
@@ -153,6 +188,8 @@ class ValueFunction:
             noise=np.stack([o.as_row(m, n) for o in self.noise]),
             collision_samples=self.collision_samples,
             stats=np.array(json.dumps(self.stats, default=float)),
+            reach_threshold=np.array(self.reach_threshold),
+            **({} if self.reach is None else {"reach": self.reach}),
         )
 
     @classmethod
@@ -193,6 +230,10 @@ class ValueFunction:
                 stats=json.loads(str(data["stats"])),
                 collision_samples=(
                     np.array(data["collision_samples"]) if "collision_samples" in data else None
+                ),
+                reach=np.array(data["reach"]) if "reach" in data else None,
+                reach_threshold=(
+                    float(data["reach_threshold"]) if "reach_threshold" in data else 1.0
                 ),
             )
 
@@ -251,7 +292,7 @@ class ValueFunctionPlan(Plan):
 # --------------------------------------------------------------------- solvers
 
 
-def _result(model: TransitionModel, system, values, stage_cost, noise, is_free, stats):
+def _result(model: TransitionModel, system, values, stage_cost, noise, is_free, stats, reach):
     stats.update(
         states=model.grid.size,
         actions=model.n_actions,
@@ -273,6 +314,8 @@ def _result(model: TransitionModel, system, values, stage_cost, noise, is_free, 
         is_free=is_free,
         stats=stats,
         collision_samples=model.collision_samples,
+        reach=reach,
+        reach_threshold=stats.get("reach_threshold", 1.0),
     )
 
 
@@ -347,6 +390,7 @@ def value_iteration(
     collision_resolution: float | None = None,
     dtype: str = "float64",
     threads: int | None = None,
+    reach_threshold: float = 0.5,
 ) -> ValueFunction:
     """G* by value iteration, eqs. (9)–(10) (eq. (11) with ``noise``).
 
@@ -372,6 +416,10 @@ def value_iteration(
             less memory per sweep; G then differs from float64 by a few 1e-6 relative
             (measured: 4.5e-5 s on G up to 17.6 s, a 41² × 24 Dubins grid).
         threads: threads for the build and the sweeps (default: the usable CPUs).
+        reach_threshold: p̄: G is finite where the interpolation chain reaches X_G with
+            probability ≥ p̄, each step interpolated over its corners there (renormalised);
+            1 keeps the strict rule (∞ as soon as a corner of positive weight is ∞), whose
+            ∞ set creeps past the unreachable set. See :mod:`._vi_reach`.
     """
     model = build_model(
         system,
@@ -388,8 +436,12 @@ def value_iteration(
         dtype=dtype,
         threads=threads,
     )
+    model, reach, reach_stats = reachable_model(
+        model, reach_threshold, max_iterations=max_iterations, threads=threads
+    )
     values, stats = solve_value_iteration(model, max_iterations=max_iterations, tol=tol)
-    return _result(model, system, values, stage_cost, noise, is_free, stats)
+    stats.update(reach_stats)
+    return _result(model, system, values, stage_cost, noise, is_free, stats, reach)
 
 
 def _reaching(adjacency: sp.csr_matrix, seed: np.ndarray, allowed: np.ndarray) -> np.ndarray:
@@ -417,6 +469,7 @@ def policy_iteration(
     collision_samples: int | Sequence[int] = 1,
     collision_resolution: float | None = None,
     threads: int | None = None,
+    reach_threshold: float = 0.5,
 ) -> ValueFunction:
     """G* by policy iteration on the same discretisation as :func:`value_iteration`.
 
@@ -439,6 +492,9 @@ def policy_iteration(
         collision_samples=collision_samples,
         collision_resolution=collision_resolution,
         threads=threads,
+    )
+    model, reach, reach_stats = reachable_model(
+        model, reach_threshold, max_iterations=max_iterations, threads=threads
     )
     start = time.perf_counter()
     size = grid.size
@@ -475,8 +531,9 @@ def policy_iteration(
         "iterations": rounds,
         "converged": converged,
         "solve_time": time.perf_counter() - start,
+        **reach_stats,
     }
-    return _result(model, system, values, stage_cost, noise, is_free, stats)
+    return _result(model, system, values, stage_cost, noise, is_free, stats, reach)
 
 
 def dijkstra_like(
@@ -494,6 +551,7 @@ def dijkstra_like(
     collision_samples: int | Sequence[int] = 1,
     collision_resolution: float | None = None,
     threads: int | None = None,
+    reach_threshold: float = 0.5,
 ) -> ValueFunction:
     """G by a Dijkstra-like label-setting search backward from X_G (positive costs).
 
@@ -502,12 +560,25 @@ def dijkstra_like(
     has it as a corner gains its weight; once the finalised corners of f_d(x, u) carry
     at least ``min_weight`` of the weight, ``l(x, u) + Σ_fin w G / Σ_fin w`` (eq. (10)
     over the finalised corners only, renormalised) is pushed for x, and x takes the
-    first value popped. The approximation: the corners not yet finalised, which cost
-    more, are left out, so G is optimistic near the successor's cell where VI's is
-    exact; with ``min_weight = 1`` only complete cells count (then G ≥ the VI fixed
-    point, but a cell with a corner finalised after x, e.g. x itself, is never used and
-    much of X stays ∞). One pass, O(nnz log size). Arguments as :func:`value_iteration`;
-    the stage cost must be > 0.
+    first value popped. It runs on the model :func:`value_iteration` solves (the same
+    reachable set and renormalised steps, ``reach_threshold``). One pass,
+    O(nnz log size). Arguments as :func:`value_iteration`; the stage cost must be > 0.
+
+    Why it differs from value and policy iteration: label setting is exact only for a
+    *causal* scheme, where every corner of the step x takes is cheaper than x. Eq. (10)
+    is not causal in general: with Δt one velocity cell the successor's cell straddles a
+    position cell, and one corner is often dearer than x (x itself, or its neighbour).
+    With ``min_weight < 1`` those dearer corners are left out and their weight handed
+    to the cheaper ones, so every step rounds towards X_G and the error compounds along
+    the path; it does not shrink with the grid. Measured, bug trap (41² × 9² grid,
+    Δt 0.5 s): G(x_I) = 11.95 s with the strict rule (12.13 s now) where value and
+    policy iteration give 13.53 s (13.02 s now); 1-D double integrator, median
+    G − G_VI = −0.27 s at h = 0.1 and −0.25 s at h = 0.05. With ``min_weight = 1`` only
+    complete cells count: G is then the cost of a plan, ≥ the VI fixed point, and equal
+    to it wherever the optimal steps are causal (tested on a 1-D integrator with
+    Δt = 1.5 cells), but a state whose cells all have a corner finalised after it stays
+    ∞ (bug trap: 13.14 s and all of VI's finite states; double integrator: only 45 of
+    1359 states finite at h = 0.1).
     """
     model = build_model(
         system,
@@ -523,6 +594,7 @@ def dijkstra_like(
         collision_resolution=collision_resolution,
         threads=threads,
     )
+    model, reach, reach_stats = reachable_model(model, reach_threshold, threads=threads)
     finite_cost = model.cost[np.isfinite(model.cost)]
     if np.any(finite_cost <= 0.0):
         raise ConfigError("dijkstra_like needs a stage cost > 0; use value_iteration instead")
@@ -561,8 +633,9 @@ def dijkstra_like(
         "converged": True,
         "min_weight": min_weight,
         "solve_time": time.perf_counter() - start,
+        **reach_stats,
     }
-    return _result(model, system, values, stage_cost, noise, is_free, stats)
+    return _result(model, system, values, stage_cost, noise, is_free, stats, reach)
 
 
 STAGE_COST_NAMES = tuple(STAGE_COSTS)
@@ -659,6 +732,7 @@ def scenario_value_function(
     collision_resolution: float | None = None,
     dtype: str = "float64",
     threads: int | None = None,
+    reach_threshold: float = 0.9,
 ) -> ValueFunction:
     """G* by value iteration for a scenario, on the grid of :func:`scenario_defaults`.
 
@@ -672,6 +746,13 @@ def scenario_value_function(
         cells: grid points per axis, None entries (or None) for the defaults.
         dt: Δt (s) of f_d; default from :func:`scenario_defaults`.
         speed_bound: velocity half-range of the grid (m/s).
+        reach_threshold: as :func:`value_iteration`, but 0.9 by default: this plan runs
+            in a mismatched true world, and the states the grid chain reaches with
+            probability 1/2 to 9/10, a band O(√h) wide along obstacles and the edge of
+            the reachable set, are a margin it needs (measured with 0.5: the parallel
+            parker and the lander touch an obstacle in MuJoCo, the bug-trap plan passes
+            3 cm from a corner; with 0.9 all three reach the goal, in 15.4 s, 16.4 s and
+            14.5 s, against 15.9 s, 19.5 s and 16.1 s with the strict rule).
         stage_cost, tol, max_iterations, dtype, threads: as :func:`value_iteration`.
     """
     from wf_mujoco.feedback._vi_grid import scenario_grid
@@ -704,4 +785,5 @@ def scenario_value_function(
         collision_resolution=collision_resolution,
         dtype=dtype,
         threads=threads,
+        reach_threshold=reach_threshold,
     )
