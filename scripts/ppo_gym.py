@@ -12,9 +12,12 @@ each seed fixes the world's mismatch sample, initial-state error and sensor nois
 
 It prints, for both, the success rate (goal), the crash rate (collision or divergence),
 the mean return of the task's reward (sparse: −1/N per step, ±1 at the end; the shaping
-is for training only) and the mean episode length, then a verdict. Exit status 0 when
-PPO beats random (a higher mean return, and a success rate no lower), 1 when it does
-not, 2 when stable-baselines3 is missing.
+is for training only) and the mean episode length, then a verdict. PPO beats random
+when it reaches the goal at least as often and crashes at most as often, strictly better
+in one of the two, and has the higher mean return. The return alone would not do: a
+crash returns −1 − T/N, so a policy that only crashes sooner than random (what PPO
+learnt on bug-trap under the old, undiscounted shaping) has the higher return. Exit
+status 0 when PPO beats random, 1 when it does not, 2 when stable-baselines3 is missing.
 """
 
 from __future__ import annotations
@@ -76,8 +79,10 @@ def evaluate(policy, env: gymnasium.Env, seeds: np.ndarray) -> Summary:
 
 
 def beats(a: Summary, b: Summary) -> bool:
-    """Whether policy a beats b: a higher mean return and no lower success rate."""
-    return a.mean_return > b.mean_return and a.success >= b.success
+    """Whether a beats b: no worse on success and crash rates, better on one, higher return."""
+    no_worse = a.success >= b.success and a.crash <= b.crash
+    better = a.success > b.success or a.crash < b.crash
+    return no_worse and better and a.mean_return > b.mean_return
 
 
 def table(rows: dict[str, Summary], episodes: int) -> str:
@@ -156,8 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     print(
         "verdict: PPO beats the random policy"
         if won
-        else "verdict: PPO does NOT beat the random policy (higher mean return and "
-        "no lower success rate needed)"
+        else "verdict: PPO does NOT beat the random policy (it needs success and crash "
+        "rates no worse, one of them better, and a higher mean return)"
     )
     return 0 if won else 1
 

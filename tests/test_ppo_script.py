@@ -51,11 +51,15 @@ def test_evaluation_is_seeded_and_counts_each_ending(ppo_gym):
     assert random_figures() == random_figures()
 
 
-def test_verdict_needs_a_higher_return_and_no_lower_success(ppo_gym):
+def test_verdict_needs_better_endings_and_a_higher_return(ppo_gym):
     S = ppo_gym.Summary
-    assert ppo_gym.beats(S(0.0, 0.0, -1.0, 1200.0), S(0.0, 1.0, -1.2, 250.0))
+    assert ppo_gym.beats(S(0.0, 0.0, -1.0, 1200.0), S(0.0, 1.0, -1.2, 250.0))  # no crashes
+    assert ppo_gym.beats(S(0.5, 0.5, -0.5, 600.0), S(0.0, 1.0, -1.2, 250.0))
     assert not ppo_gym.beats(S(0.0, 0.0, -1.0, 1200.0), S(0.05, 0.9, -1.1, 250.0))
     assert not ppo_gym.beats(S(0.5, 0.0, -1.0, 100.0), S(0.5, 0.0, -1.0, 100.0))
+    # crashing sooner than random has the higher return, and is no win
+    assert not ppo_gym.beats(S(0.0, 1.0, -1.04, 49.0), S(0.0, 1.0, -1.21, 257.0))
+    assert not ppo_gym.beats(S(0.2, 0.0, -1.3, 900.0), S(0.0, 0.5, -1.2, 600.0))
     table = ppo_gym.table({"PPO": S(0.5, 0.25, 0.1, 30.0)}, 4)
     assert "PPO" in table and "50%" in table and "25%" in table and "0.100" in table
 
