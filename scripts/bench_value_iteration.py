@@ -11,7 +11,8 @@ JIT: the kernels are warmed before anything is timed. ``jit_warm_s`` is what thi
 process paid (numba's start-up plus a load from its cache when ``jit_cache_hits`` > 0,
 else plus a compile); ``jit_compile_s`` is a compile of the sweep's kernels measured on
 fresh, uncached dispatchers (after the start-up), what a process that finds no cache
-pays on top of it. ``total_time_s`` (build + reachability + state-major copy + sweeps to
+pays on top of it. ``total_time_s`` (build + the reach stage, which decides where G* is
+finite as :func:`value_iteration` does, + reachability + state-major copy + sweeps to
 convergence) excludes the JIT; ``total_with_jit_s`` adds ``jit_warm_s``.
 
 Three memory-bandwidth bounds of one sweep, all measured in this run. A sweep must
@@ -56,7 +57,7 @@ from scipy.interpolate import RegularGridInterpolator
 
 from wf_mujoco import systems
 from wf_mujoco.feedback._vi_model import build_model
-from wf_mujoco.feedback._vi_reach import proper_states
+from wf_mujoco.feedback._vi_reach import proper_states, reachable_model
 from wf_mujoco.feedback._vi_stage import default_threads
 from wf_mujoco.feedback._vi_sweep import KERNELS, Sweeper, warm_up
 from wf_mujoco.feedback.value_iteration import Grid, solve_value_iteration
@@ -171,6 +172,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--dt-cells", type=float, default=2.0, help="Δt in θ cells per turn")
     parser.add_argument("--max-iterations", type=int, default=400)
     parser.add_argument("--tol", type=float, default=1e-6)
+    parser.add_argument(
+        "--reach-threshold", type=float, default=0.5, help="value_iteration's rule (1: strict)"
+    )
     parser.add_argument("--dtype", default="float64", choices=["float64", "float32"])
     parser.add_argument("--threads", type=int, default=None, help="default: the usable CPUs")
     parser.add_argument("--rgi-sweeps", type=int, default=3, help="RGI sweeps timed")
@@ -189,7 +193,12 @@ def main(argv: list[str] | None = None) -> dict:
     jit_hits = sum(sum(f.stats.cache_hits.values()) for f in KERNELS)
     jit_compile = jit_compile_time(args.dtype)
     wall = time.perf_counter()
-    model = build_model(system, grid, dt=dt, goal=goal, dtype=args.dtype, threads=threads)
+    full = build_model(system, grid, dt=dt, goal=goal, dtype=args.dtype, threads=threads)
+    # The reach stage decides where G* is finite and restricts the rows to it, as
+    # value_iteration does (skipped with --reach-threshold 1, the strict rule).
+    t = time.perf_counter()
+    model, _, reach_stats = reachable_model(full, args.reach_threshold, threads=threads)
+    reach_time = time.perf_counter() - t
     t = time.perf_counter()
     proper, _ = proper_states(model)
     proper_time = time.perf_counter() - t
@@ -224,7 +233,7 @@ def main(argv: list[str] | None = None) -> dict:
     copy_same = 2 * moved / peak
     plain = plain_sweep_time(model, values0)
 
-    rgi = RegularGridVI(system, grid, model)
+    rgi = RegularGridVI(system, grid, full)
     g = values0.copy()
     t = time.perf_counter()
     for _ in range(args.rgi_sweeps):
@@ -235,8 +244,8 @@ def main(argv: list[str] | None = None) -> dict:
     # stand-in for ∞ cannot leak through the tiny weights the sparse build snaps to 0:
     # the two must then agree to rounding wherever a step is valid.
     probe = np.where(np.isfinite(values), values, 100.0)
-    ours, theirs = model.backup(probe, threads=threads), rgi.sweep(probe)
-    clean = np.isfinite(ours) & ~model.goal
+    ours, theirs = full.backup(probe, threads=threads), rgi.sweep(probe)
+    clean = np.isfinite(ours) & ~full.goal
     rgi_gap = float(np.max(np.abs(ours[clean] - theirs[clean]))) if clean.any() else 0.0
 
     result = {
@@ -249,7 +258,10 @@ def main(argv: list[str] | None = None) -> dict:
         "jit_warm_s": jit_warm,
         "jit_cache_hits": jit_hits,
         "jit_compile_s": jit_compile,
-        "build_time_s": model.build_time,
+        "build_time_s": full.build_time,
+        "reach_threshold": reach_stats["reach_threshold"],
+        "reach_stage_time_s": reach_time,
+        "reach_iterations": reach_stats.get("reach_iterations", 0),
         "proper_states_time_s": proper_time,
         "state_major_time_s": layout_time,
         "iterations": stats["iterations"],
