@@ -20,9 +20,9 @@ TESTS = Path(__file__).resolve().parent
 #: Helpers whose ``budget`` keyword is wall-clock seconds (default 10 s or 2 s).
 TIMED_HELPERS = {"solve_scenario", "planned_plan", "geometric_path"}
 
-#: Under a change of their own (the benchmark scripts' log writer); their budgets are
-#: the benchmark's wall-clock seconds.
-NOT_CHECKED = {"planning/test_bench_planning.py"}
+#: Files not read (none: the benchmark smoke tests pass their scripts' ``--budget`` as a
+#: command-line string, which no verdict depends on).
+NOT_CHECKED: set[str] = set()
 
 
 def _name(func: ast.expr) -> str:

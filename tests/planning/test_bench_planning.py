@@ -159,10 +159,10 @@ def test_planning_log_parses_back(tmp_path):
     problem = PlanningProblem.from_scenario(sc)
     # iteration budgets, so what is solved does not depend on the machine's speed
     sol = make_planner("rrt").solve(
-        problem, Budget(time=600, iterations=20_000), np.random.default_rng(0)
+        problem, Budget(math.inf, iterations=20_000), np.random.default_rng(0)
     )
     failed = make_planner("rrt").solve(
-        problem, Budget(time=600, iterations=1), np.random.default_rng(1)
+        problem, Budget(math.inf, iterations=1), np.random.default_rng(1)
     )
     assert sol.solved and not failed.solved
     runs = {
@@ -228,7 +228,7 @@ def test_fig08_edges_end_at_their_vertices():
     fig08 = _load(ROOT / "scripts" / "fig08_rrt.py", "fig08_rrt")
     sc = scenarios.load("dubins-corridor")
     sol = RRT(keep_tree=True).solve(
-        PlanningProblem.from_scenario(sc), Budget(time=10, iterations=64), np.random.default_rng(0)
+        PlanningProblem.from_scenario(sc), Budget(math.inf, iterations=64), np.random.default_rng(0)
     )
     tree = sol.stats.extra["tree"]
     curves = fig08.edge_curves(sc.system, tree, tree.size)
