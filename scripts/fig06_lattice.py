@@ -11,6 +11,7 @@ Usage: python scripts/fig06_lattice.py [--out DIR] [--dt SECONDS]
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -90,7 +91,7 @@ def figure(dt: float = 1.0) -> Figure:
         (("none", "(b) Dijkstra"), ("min-time", "(c) A*, min-time heuristic")),
         strict=True,
     ):
-        result = LatticePlanner(heuristic).explore(problem, Budget(time=120))
+        result = LatticePlanner(heuristic).explore(problem, Budget(math.inf, iterations=2_000_000))
         draw_search(ax, sc, result, label)
     fig.suptitle(f"The double-integrator lattice (Fig. 6); bug trap at Δt = {dt:g} s", fontsize=10)
     return fig

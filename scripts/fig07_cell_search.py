@@ -10,6 +10,7 @@ Usage: python scripts/fig07_cell_search.py [--out DIR]
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -72,7 +73,7 @@ def dense_tree_panel(ax: Axes) -> None:
 def search_panel(ax: Axes, name: str, label: str, planner: CellSearch) -> None:
     sc = scenarios.load(name)
     problem = PlanningProblem.from_scenario(sc)
-    res = planner.explore(problem, Budget(time=120))
+    res = planner.explore(problem, Budget(math.inf, iterations=2_000_000))
     draw_cells(ax, res.grid, res.collision, COLLISION_COLOR)
     draw_cells(ax, res.grid, res.visited, VISITED_COLOR)
     draw_scenario(ax, sc, title=False)

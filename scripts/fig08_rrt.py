@@ -11,6 +11,7 @@ goal region highlighted. One PNG per system in ``--out``.
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +55,9 @@ def figure(name: str, label: str, seed: int, panels: int) -> tuple[Figure, objec
     """Snapshots of the RRT of scenario ``name``; returns the figure and the solution."""
     sc = scenarios.load(name)
     problem = PlanningProblem.from_scenario(sc)
-    sol = RRT(keep_tree=True).solve(problem, Budget(time=60.0), np.random.default_rng(seed))
+    sol = RRT(keep_tree=True).solve(
+        problem, Budget(math.inf, iterations=500_000), np.random.default_rng(seed)
+    )
     tree: Tree = sol.stats.extra["tree"]
     sys_ = sc.system
     ix, iy = sys_.config_indices[:2]
