@@ -8,7 +8,7 @@ exact (Kalman) posterior: its mean size over the steps and seeds, its largest, i
 signed towards the reading y (a scheme that over-copies the heavy particles pulls the
 mean towards y), and the particle variance over the Kalman variance.
 
-    python scripts/bench_resampling.py                # N = 16000, 100 steps, 5 seeds
+    python scripts/bench_resampling.py                # N = 16000, 100 steps, 5 seeds, r = 1
     python scripts/bench_resampling.py -N 4000 --seeds 20
 """
 
@@ -67,14 +67,15 @@ def bootstrap(ys, q, r, count, resample, rng) -> tuple[np.ndarray, np.ndarray]:
     return np.array(means), np.array(variances)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-N", type=int, default=16000, help="particles")
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("-q", type=float, default=1.0, help="process noise variance")
-    parser.add_argument("-r", type=float, default=0.1, help="measurement noise variance")
-    args = parser.parse_args()
+    parser.add_argument("-r", type=float, default=1.0, help="measurement noise variance")
+    args = parser.parse_args(argv)
+    table: dict[str, dict[str, float]] = {}
     schemes = {**RESAMPLERS, "filterpy residual": filterpy_residual}
     print(f"N = {args.N}, {args.steps} steps, {args.seeds} seeds, q = {args.q}, r = {args.r}")
     print(
@@ -94,10 +95,17 @@ def main() -> None:
             toward.append(z * np.sign(ys - mean))
             ratio.append(var / sd**2)
         err, toward, ratio = (np.concatenate(a) for a in (err, toward, ratio))
+        table[name] = {
+            "mean_abs_err_sd": float(np.abs(err).mean()),
+            "max_abs_err_sd": float(np.abs(err).max()),
+            "toward_y_sd": float(toward.mean()),
+            "variance_ratio": float(ratio.mean()),
+        }
         print(
             f"{name:<18} {np.abs(err).mean():>15.3f} {np.abs(err).max():>14.3f} "
             f"{toward.mean():>+13.3f} {ratio.mean():>13.3f}"
         )
+    return table
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ Prints two tables:
 - the Dubins car (L = 1 m, φmax = 0.6): G* from four starts against the exact shortest
   Dubins length into the goal box (the least over its poses) and to its centre pose.
 
-    python scripts/vi_error_tables.py [--json]
+    python scripts/vi_error_tables.py [--json] [--sizes 21 41 81 161] [--dubins 31 61]
 """
 
 from __future__ import annotations
@@ -117,15 +117,20 @@ def dubins_rows(shapes, goal=(0.4, 0.3)):
     return rows
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> dict[str, list[dict]]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
-    di = double_integrator_rows((21, 41, 81, 161))
-    du = dubins_rows(((31, 31, 18), (61, 61, 36)))
+    parser.add_argument(
+        "--sizes", type=int, nargs="+", default=[21, 41, 81, 161], help="double-integrator n"
+    )
+    parser.add_argument("--dubins", type=int, nargs="+", default=[31, 61], help="Dubins grids n")
+    args = parser.parse_args(argv)
+    di = double_integrator_rows(args.sizes)
+    du = dubins_rows([(n, n, 18 * max(1, round(n / 31))) for n in args.dubins])  # 18 θ per 31
+    tables = {"double_integrator": di, "dubins": du}
     if args.json:
-        print(json.dumps({"double_integrator": di, "dubins": du}))
-        return
+        print(json.dumps(tables))
+        return tables
     print(
         "double integrator: share of the grid wrongly ∞ (T* finite), of the interior "
         "points, wrongly finite; |G* − T*| [s] away from the switching curve"
@@ -145,6 +150,7 @@ def main() -> None:
             f"G* {row['G']:.2f}  into box {row['into_box']:.2f}  to centre "
             f"{row['to_centre']:.2f}"
         )
+    return tables
 
 
 if __name__ == "__main__":
