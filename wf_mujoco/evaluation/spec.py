@@ -105,7 +105,7 @@ from wf_mujoco.assembly import (
     resolve_filter,
 )
 from wf_mujoco.assembly.cells import mismatch_applies
-from wf_mujoco.errors import ConfigError, UnknownNameError
+from wf_mujoco.errors import ConfigError, UnknownNameError, read_text_file
 from wf_mujoco.evaluation.records import METRICS, SuiteScenario, cell_key
 from wf_mujoco.evaluation.suite_scenarios import is_scenario_path, scenario_sources
 from wf_mujoco.scenarios.toml_tools import (
@@ -502,7 +502,7 @@ def suite_text(name_or_path: str | Path) -> tuple[str, str, str]:
                 f"({', '.join(suite_names())})",
                 source=str(path),
             )
-        return path.read_text(encoding="utf-8"), str(path), path.stem
+        return read_text_file(path, what="suite file"), str(path), path.stem
     entry = _library().joinpath(f"{text}.toml")
     if not entry.is_file():
         raise UnknownNameError("suite", text, suite_names())
