@@ -96,7 +96,7 @@ from typing import Any
 import numpy as np
 
 from wf_mujoco import systems
-from wf_mujoco.errors import ConfigError
+from wf_mujoco.errors import ConfigError, read_text_file, shorten
 from wf_mujoco.geometry import (
     Box,
     CollisionChecker,
@@ -154,21 +154,14 @@ OBSTACLE_KEYS = {
 TRUE_WORLD_KEYS = ["physics_dt", "control_period", "horizon", "model", "adapter"]
 ADAPTER_KEYS = ["base", "state", "actuators"]
 ACTUATOR_KEYS = ["name", "action", "scale", "offset"]
+MAX_NAME_LENGTH = 100
+"""The longest scenario ``name`` (characters): names become parts of file names."""
 _READER = re.compile(r"^(?P<reader>[a-z]+):(?P<joint>[^\[\]]+?)(?:\[(?P<index>\d+)\])?$")
 
 
 def read_text(path: str | Path) -> str:
     """The text of the scenario file at ``path``; ConfigError (one line) if unreadable."""
-    path = Path(path)
-    try:
-        return path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read scenario file ({exc.strerror})", source=str(path)) from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(
-            f"the scenario file is not UTF-8 text ({exc.reason}); save it as UTF-8",
-            source=str(path),
-        ) from None
+    return read_text_file(path, what="scenario file")
 
 
 def load_file(path: str | Path) -> Scenario:
@@ -210,6 +203,12 @@ def load_text(
     check_keys(doc, TOP_KEYS, src, None)
 
     name = as_str(doc.get("name", default_name), src, "name")
+    if not 0 < len(name) <= MAX_NAME_LENGTH or not name.isprintable():
+        raise src.error(
+            "name",
+            f"a scenario name is 1 to {MAX_NAME_LENGTH} printable characters (it names "
+            f"files and table rows); got {len(name)} characters: {shorten(repr(name))}",
+        )
     description = as_str(doc.get("description", ""), src, "description")
     tags = doc.get("tags", [])
     if not isinstance(tags, list) or not all(isinstance(t, str) for t in tags):
