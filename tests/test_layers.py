@@ -40,6 +40,7 @@ LAYERS: dict[str, int] = {
     "resources": 0,
     "textable": 0,
     "registry": 0,
+    "paths": 0,
     "__init__": 0,
 }
 # render is below sim, but no algorithm and not sim may import it: figures and videos

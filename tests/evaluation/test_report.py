@@ -184,7 +184,8 @@ def test_write_report(rows, tmp_path):
     for name in expected - {"summary.md", "summary.html"}:
         assert f"]({name})" in md
     assert "## Videos" in md and "(videos/tracker_0.4_3.mp4)" in md
-    assert 'name = "quick"' in md and "solver <failed> & gave up" in md
+    assert 'name = "quick"' in md and "solver &lt;failed&gt; &amp; gave up" in md
+    assert "<smoke>" not in md and "<failed>" not in md  # labels are escaped
 
     page = _Page()
     page.feed(paths["summary.html"].read_text(encoding="utf-8"))
@@ -313,3 +314,68 @@ def test_ompl_benchmark_log_rejects_clashing_properties(rows, tmp_path):
         write_ompl_benchmark_log(
             rows, tmp_path / "b.log", suite_name="q", experiment_info={"seed": 1}
         )
+
+
+HOSTILE = (
+    "<script>alert(1)</script>",
+    "<img src=x onerror=alert(1)>",
+    "x /../../../../tmp/pwned",
+    "a | b",
+)
+"""Labels as a hostile suite spec or results database gives them."""
+
+
+def _files(root: Path) -> set[Path]:
+    return {p for p in root.rglob("*")}
+
+
+def test_hostile_labels_stay_inside_the_out_dir_and_are_escaped(tmp_path):
+    rows = []
+    for k, label in enumerate(HOSTILE):
+        rows += [
+            r | {"scenario": label, "plan": label, "filter": label, "mismatch": label}
+            for r in synthetic_rows(seed=k)
+        ]
+    out = tmp_path / "deep" / "out"
+    out.mkdir(parents=True)
+    before = _files(tmp_path)
+    videos = {label: "videos/v.mp4" for label in HOSTILE} | {"bad": "javascript:alert(1)"}
+    paths = write_report(rows, out, suite_name=HOSTILE[0], spec_text=HOSTILE[1], videos=videos)
+    new = _files(tmp_path) - before
+    assert new and all(p.is_relative_to(out) for p in new), sorted(new)
+    assert {p for p in new if p.is_file()} == set(paths.values())
+    for name, path in paths.items():
+        assert path.parent == out and re.fullmatch(r"[A-Za-z0-9._-]+", name), name
+        assert not name.startswith(".")
+    # one figure of each kind per hostile scenario: sanitised names stay distinct
+    assert sum(n.startswith("box_final_error_") for n in paths) == len(HOSTILE)
+    assert sum(n.startswith("curves_") for n in paths) == len(HOSTILE)
+
+    md = paths["summary.md"].read_text(encoding="utf-8")
+    page = paths["summary.html"].read_text(encoding="utf-8")
+    spec_block = md[md.index("## Suite specification") :]
+    for text in (md.replace(spec_block, ""), page):
+        assert "<script" not in text.lower() and "<img src=x" not in text.lower()
+        assert "](javascript:" not in text and 'href="javascript:' not in text
+    assert "bad: javascript:alert(1)" in md  # a link of another scheme is shown as text
+    assert spec_block.split("\n")[2] == "```" and HOSTILE[1] in spec_block  # fenced: literal
+    rows_md = [line for line in md.splitlines() if line.startswith("| &lt;script&gt;")]
+    assert rows_md and all(line.count(" | ") == len(TABLE_HEADER) - 1 for line in rows_md)
+    assert r"a \| b" in md  # a | in a label does not split a table cell
+    parsed = _Page()
+    parsed.feed(page)
+    body = parsed.cells[1:]
+    assert {r[0] for r in body} == set(HOSTILE)  # escaped, read back whole
+    assert all(len(r) == len(TABLE_HEADER) for r in body)
+
+
+def test_md_escape_and_links():
+    from wf_mujoco.evaluation.report import _href, md_escape
+
+    assert md_escape("a\nb  c") == "a b c"
+    assert md_escape("[x](javascript:alert(1))") == r"\[x\](javascript:alert(1))"
+    assert md_escape("`code` *b* _i_ & <") == r"\`code\` \*b\* \_i\_ &amp; &lt;"
+    assert _href("videos/a b.mp4") == "videos/a%20b.mp4"
+    assert _href("https://example.org/v.mp4?x=1") == "https://example.org/v.mp4?x=1"
+    for bad in ("javascript:alert(1)", "file:///etc/passwd", "/etc/passwd", "../x.mp4"):
+        assert _href(bad) == "", bad

@@ -13,6 +13,7 @@ import datetime
 import html
 import math
 import re
+import urllib.parse
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from matplotlib.patches import Patch
 
 from wf_mujoco.evaluation.records import CELL_KEYS, METRICS, STATUSES
 from wf_mujoco.evaluation.stats import summarize, wilson_interval
+from wf_mujoco.paths import inside, safe_name
 from wf_mujoco.planning.ompl_log import (
     experiment_properties,
     log_header,
@@ -236,9 +238,15 @@ def write_report(
     :func:`robustness_curves`; ``_<distribution>`` is appended when a mismatch has
     several), ``box_<metric>_<scenario>.png`` for each of :data:`BOX_METRICS` that has a
     value in the scenario, and the two summaries: the cell table, the figures, the
-    ``videos`` (label → link, relative to ``out_dir`` or a URL), error reasons and the
-    suite's specification ``spec_text``. The HTML embeds its images, so it can be moved
-    alone.
+    ``videos`` (label → link, relative to ``out_dir`` or an http(s) URL), error reasons
+    and the suite's specification ``spec_text``. The HTML embeds its images, so it can
+    be moved alone.
+
+    Names and labels come from suite specs and databases, which are untrusted: each
+    name part is made a file name by :func:`wf_mujoco.paths.safe_name` and every file is
+    checked to land inside ``out_dir``; labels are escaped in both summaries (HTML
+    characters, and Markdown's in ``summary.md``), and a link that is neither relative
+    nor http(s) is shown as text.
 
     Returns:
         file name → path of every file written.
@@ -260,8 +268,8 @@ def write_report(
         parts = [scenario, mismatch] + (
             [distribution] if per_mismatch[scenario, mismatch] > 1 else []
         )
-        name = "curves_" + "_".join(_slug(p) for p in parts) + ".png"
-        written[name] = save_figure(fig, out_dir / name)
+        name = "curves_" + "_".join(safe_name(p) for p in parts) + ".png"
+        written[name] = save_figure(fig, inside(out_dir, name))
         curves.append((f"{scenario}: success rate against ε ({mismatch}, {distribution})", name))
 
     boxes = []
@@ -270,14 +278,14 @@ def write_report(
         for metric in BOX_METRICS:
             if all(math.isnan(_float(r.get(metric))) for r in mine):
                 continue
-            name = f"box_{metric}_{_slug(scenario)}.png"
-            written[name] = save_figure(box_plots(mine, metric), out_dir / name)
+            name = f"box_{safe_name(metric)}_{safe_name(scenario)}.png"
+            written[name] = save_figure(box_plots(mine, metric), inside(out_dir, name))
             boxes.append((f"{scenario}: {metric.replace('_', ' ')}", name))
 
     content = _Content(suite_name, rows, summary, curves, boxes, videos or {}, spec_text)
-    written["summary.md"] = out_dir / "summary.md"
+    written["summary.md"] = inside(out_dir, "summary.md")
     written["summary.md"].write_text(content.markdown(), encoding="utf-8")
-    written["summary.html"] = out_dir / "summary.html"
+    written["summary.html"] = inside(out_dir, "summary.html")
     written["summary.html"].write_text(content.html(out_dir), encoding="utf-8")
     return written
 
@@ -318,20 +326,22 @@ class _Content:
     def markdown(self) -> str:
         """The summary as Markdown; images and videos are linked relative to the file."""
 
-        def md(text: object) -> str:
-            return str(text).replace("|", r"\|")
-
-        lines = [f"# {self.title}", "", f"Suite **{self.suite_name}**: {self.overview}", ""]
+        md = md_escape
+        lines = [f"# {md(self.title)}", "", f"Suite **{md(self.suite_name)}**: {md(self.overview)}"]
+        lines += [""]
         lines += ["## Cells", "", "| " + " | ".join(TABLE_HEADER) + " |"]
         lines += ["|" + "|".join("---" for _ in TABLE_HEADER) + "|"]
-        lines += ["| " + " | ".join(md(v) for v in row) + " |" for row in self.table]
+        lines += ["| " + " | ".join(map(_md_cell, row)) + " |" for row in self.table]
         for heading, images in (("Robustness curves", self.curves), ("Distributions", self.boxes)):
             if images:
                 lines += ["", f"## {heading}", ""]
-                lines += [f"![{md(alt)}]({name})\n" for alt, name in images]
+                lines += [f"![{md(alt)}]({_href(name)})\n" for alt, name in images]
         if self.videos:
             lines += ["", "## Videos", ""]
-            lines += [f"- [{md(label)}]({link})" for label, link in self.videos.items()]
+            lines += [
+                f"- [{md(label)}]({_href(link)})" if _href(link) else f"- {md(label)}: {md(link)}"
+                for label, link in self.videos.items()
+            ]
         if self.errors:
             lines += ["", "## Errors", ""] + [f"- {md(e)}" for e in self.errors]
         if self.spec_text:
@@ -376,7 +386,9 @@ class _Content:
         if self.videos:
             parts += ["<h2>Videos</h2>", "<ul>"]
             parts += [
-                f'<li><a href="{e(link)}">{e(label)}</a></li>'
+                f'<li><a href="{e(_href(link))}">{e(label)}</a></li>'
+                if _href(link)
+                else f"<li>{e(label)}: {e(link)}</li>"
                 for label, link in self.videos.items()
             ]
             parts.append("</ul>")
@@ -416,9 +428,43 @@ def _fmt(value: object) -> str:
     return "–" if math.isnan(x) else f"{x:.3g}"
 
 
-def _slug(text: object) -> str:
-    """``text`` made safe for a file name."""
-    return re.sub(r"[^A-Za-z0-9._-]+", "-", str(text)).strip("-") or "none"
+_MARKDOWN = re.compile(r"([\\`*_\[\]|#!~])")
+
+
+def md_escape(text: object) -> str:
+    """``text`` as literal Markdown inline text: one line, nothing it can start or inject.
+
+    Whitespace runs (newlines too, which would end a table row) become one space, ``&``,
+    ``<`` and ``>`` become HTML entities (no raw HTML reaches a renderer), and the
+    characters Markdown gives a meaning (``\\ ` * _ [ ] | # ! ~``) are backslash-escaped.
+
+    >>> md_escape("<img src=x onerror=alert(1)> | *a*")
+    '&lt;img src=x onerror=alert(1)&gt; \\\\| \\\\*a\\\\*'
+    """
+    one_line = " ".join(str(text).split())
+    return _MARKDOWN.sub(r"\\\1", html.escape(one_line, quote=False))
+
+
+_NUMBERS = re.compile(r"(?:[0-9.,\[\] –+e-]|inf)*")
+
+
+def _md_cell(text: str) -> str:
+    """A cell of the Markdown table: numbers as formatted (``0.43 [0.16, 0.75]``), any
+    other text escaped by :func:`md_escape`."""
+    return text if _NUMBERS.fullmatch(text) else md_escape(text)
+
+
+def _href(link: object) -> str:
+    """``link`` percent-encoded for a Markdown or HTML link; empty when it is neither a
+    relative path inside the report nor an http(s) URL (``javascript:``, ``file:``, ...)."""
+    text = str(link)
+    parts = urllib.parse.urlsplit(text)
+    if parts.scheme or parts.netloc:
+        if parts.scheme.lower() not in ("http", "https") or not parts.netloc:
+            return ""
+    elif text.startswith(("/", "\\")) or ".." in text.replace("\\", "/").split("/"):
+        return ""
+    return urllib.parse.quote(text, safe="/:@?=&#%+,;~")
 
 
 def _float(value: object) -> float:
