@@ -13,7 +13,9 @@ import pytest
 from wf_mujoco.errors import ConfigError, UnknownNameError
 from wf_mujoco.sim.mismatch import (
     DISTRIBUTIONS,
+    MAX_LATENCY,
     MISMATCH_KINDS,
+    SCALE_RANGE,
     Distribution,
     MismatchSample,
     MismatchSpec,
@@ -154,8 +156,9 @@ def test_registry_names_kinds_and_nominals():
     for name, kind in MISMATCH_KINDS.items():
         assert kind.nominal == (1.0 if name.endswith("_scale") else 0.0)
         assert kind.low <= kind.nominal <= kind.high
+        assert math.isfinite(kind.low) and math.isfinite(kind.high)
         if name.endswith("_scale") and name != "sensor_noise_scale":
-            assert kind.low == 0.05
+            assert (kind.low, kind.high) == SCALE_RANGE == (0.05, 20.0)
     assert MISMATCH_KINDS["control_latency"].integer
 
 
@@ -221,9 +224,9 @@ def test_zero_eps_gives_nominal_values(dist):
     assert drawn.to_dict() == {n: k.nominal for n, k in MISMATCH_KINDS.items()}
 
 
-@pytest.mark.parametrize("dist", DISTRIBUTIONS)
-def test_sampled_values_stay_in_range(dist):
-    spec = MismatchSpec({name: (dist, 3.0) for name in MISMATCH_KINDS})
+@pytest.mark.parametrize("dist", ["uniform", "normal"])
+def test_sampled_values_stay_in_range_at_the_largest_spread(dist):
+    spec = MismatchSpec({n: (dist, k.max_spread()) for n, k in MISMATCH_KINDS.items()})
     rng = np.random.default_rng(1)
     for _ in range(200):
         for name, v in spec.sample(rng).values.items():
@@ -235,15 +238,113 @@ def test_sampled_values_stay_in_range(dist):
                 assert v >= kind.nominal
 
 
-def test_fixed_values_and_clipping():
+def test_fixed_values_are_kept_exactly():
     drawn = MismatchSpec.parse(
-        ["mass_scale=0.8", "gravity_scale=fixed:-5", "control_latency=2", "thrust_misalignment=3"]
+        ["mass_scale=0.8", "gravity_scale=fixed:-0.5", "control_latency=2", "sensor_bias=-100"]
     ).sample(np.random.default_rng(0))
     assert drawn.get("mass_scale") == pytest.approx(0.8)
-    assert drawn.get("gravity_scale") == 0.05
+    assert drawn.get("gravity_scale") == 0.5
     assert latency_periods(drawn) == 2 and isinstance(latency_periods(drawn), int)
-    assert drawn.get("thrust_misalignment") == math.pi / 2
+    assert drawn.get("sensor_bias") == -100.0
     assert drawn.get("friction_scale") == 1.0  # not in the spec: nominal
+
+
+# The stated ranges (the module docstring's table): each end is valid, a step beyond is not.
+RANGES = {
+    "mass_scale": (0.05, 20.0),
+    "friction_scale": (0.05, 20.0),
+    "actuator_gain_scale": (0.05, 20.0),
+    "actuator_limit_scale": (0.05, 20.0),
+    "wheel_radius_scale": (0.05, 20.0),
+    "wheelbase_scale": (0.05, 20.0),
+    "track_scale": (0.05, 20.0),
+    "hitch_length_scale": (0.05, 20.0),
+    "thrust_scale": (0.05, 20.0),
+    "gravity_scale": (0.05, 20.0),
+    "sensor_noise_scale": (0.0, 100.0),
+    "actuator_lag": (0.0, 10.0),
+    "thrust_misalignment": (-math.pi / 2, math.pi / 2),
+    "sensor_bias": (-100.0, 100.0),
+    "control_latency": (0.0, 100.0),
+    "initial_state_error": (0.0, 100.0),
+}
+
+
+def test_every_kind_states_its_range():
+    assert set(RANGES) == set(MISMATCH_KINDS)
+    for name, (low, high) in RANGES.items():
+        kind = MISMATCH_KINDS[name]
+        assert (kind.low, kind.high) == pytest.approx((low, high)), name
+    assert MISMATCH_KINDS["control_latency"].high == MAX_LATENCY
+
+
+@pytest.mark.parametrize("name", sorted(RANGES))
+def test_fixed_values_at_the_ends_are_valid_and_beyond_them_errors(name):
+    low, high = RANGES[name]
+    for v in (low, high):
+        assert MismatchSpec.parse([f"{name}={v!r}"]).sample(np.random.default_rng(0)).get(
+            name
+        ) == pytest.approx(v)
+    step = 1.0 if MISMATCH_KINDS[name].integer else 1e-6
+    for v in (low - step, high + step, -5.0, 1e12, -1e12):
+        if low <= v <= high:
+            continue
+        with pytest.raises(ConfigError, match=rf"{name} = .* is outside its range \[") as err:
+            MismatchSpec.parse([f"{name}={v!r}"])
+        assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("item", "match"),
+    [
+        ("mass_scale=-5", r"mass_scale = -5 is outside its range \[0.05, 20\] \(×\)"),
+        ("mass_scale=fixed:-6", r"mass_scale = -5 is outside"),
+        ("gravity_scale=0", r"gravity_scale = 0 is outside"),
+        ("control_latency=1e12", r"control_latency = 1e\+12 is outside .*whole numbers"),
+        ("control_latency=101", r"control_latency = 101 is outside its range \[0, 100\]"),
+        ("control_latency=-1", r"control_latency = -1 is outside"),
+        ("thrust_misalignment=3", r"thrust_misalignment = 3 is outside"),
+        ("actuator_lag=11", r"actuator_lag = 11 is outside its range \[0, 10\] \(s\)"),
+        ("mass_scale=uniform:0.96", r"largest uniform spread is 0.95"),
+        ("mass_scale=normal:1", r"largest normal spread is 0.95"),
+        (
+            "control_latency=uniform:1e12",
+            r"spreads above its range .*largest uniform spread is 100",
+        ),
+        ("sensor_bias=normal:101", r"largest normal spread is 100"),
+    ],
+)
+def test_out_of_range_is_an_error_never_a_clip(item, match):
+    with pytest.raises(ConfigError, match=match) as err:
+        MismatchSpec.parse([item], source="--mismatch")
+    assert str(err.value).startswith("--mismatch: [mismatch.")
+    with pytest.raises(ConfigError, match=match):
+        name, value = item.split("=")
+        MismatchSpec.from_mapping({name: value if ":" in value else float(value)})
+
+
+def test_normal_is_truncated_to_the_range_not_clipped():
+    # ε = 0.95 puts a sixth of N(1, ε²) below 0.05: those draws are drawn again, so no
+    # value sits at the end of the range (a clip would put ~16% exactly there).
+    spec = MismatchSpec.parse(["mass_scale=normal:0.95", "initial_state_error=normal:100"])
+    rng = np.random.default_rng(3)
+    mass = np.array([spec.sample(rng).get("mass_scale") for _ in range(3000)])
+    assert mass.min() > 0.05 and mass.max() <= 20.0
+    assert np.count_nonzero(mass == 0.05) == 0
+    # a truncated normal's mean rises above the nominal: (φ(a)) / (1 − Φ(a)) · σ, a = −1
+    expected = 1.0 + 0.95 * (math.exp(-0.5) / math.sqrt(2 * math.pi)) / (
+        0.5 * (1 + math.erf(1 / math.sqrt(2)))
+    )
+    assert abs(mass.mean() - expected) < 0.05
+    errs = [spec.sample(rng).get("initial_state_error") for _ in range(500)]
+    assert 0.0 <= min(errs) and max(errs) <= 100.0
+
+
+def test_a_sample_out_of_range_is_an_error():
+    with pytest.raises(ConfigError, match="outside the range"):
+        MismatchSample({"mass_scale": 0.01})
+    with pytest.raises(ConfigError, match="outside the whole number range"):
+        MismatchSample({"control_latency": 1e12})
 
 
 def test_uniform_spread():

@@ -14,9 +14,34 @@ of one rollout's world, recorded with it). The sample reaches the world by its k
 - ``latency``: :func:`latency_periods`, whole control periods of delay for the executor.
 - ``initial_state``: :func:`initial_state_offset`, a Gaussian error of the start state.
 
-A value is always nominal + ε·ξ (ξ = 1 for ``fixed``): ``gravity_scale=-0.5`` halves
-gravity, ``gravity_scale=0.5`` makes it 1.5 g. Every function that draws takes an explicit
+A value is always nominal + ε·ξ (ξ = 1 for ``fixed``): ``gravity_scale=fixed:-0.5``
+halves gravity, ``gravity_scale=fixed:0.5`` makes it 1.5 g (a bare number is the value
+itself: ``gravity_scale=0.5`` is half of g). Every function that draws takes an explicit
 ``numpy.random.Generator``.
+
+Every kind states the range of its value (:attr:`MismatchKind.low`, ``high``), and a
+value outside it is an error, never clipped:
+
+=====================================================  ===============  ================
+kinds                                                  range            unit
+=====================================================  ===============  ================
+``*_scale`` (mass, friction, actuator gain and limit,  [0.05, 20]       ×
+wheel radius, wheelbase, track, hitch length, thrust,
+gravity)
+``sensor_noise_scale``                                 [0, 100]         ×
+``actuator_lag``                                       [0, 10]          s
+``thrust_misalignment``                                [−π/2, π/2]      rad
+``sensor_bias``                                        [−100, 100]      sensor units
+``control_latency``                                    whole, [0, 100]  control periods
+``initial_state_error``                                [0, 100]         × scale
+=====================================================  ===============  ================
+
+A spec is checked against the range when it is made (:class:`MismatchSpec`): a
+``fixed`` value must lie in it; a ``uniform`` or ``normal`` spread ε may be at most the
+distance from the nominal to the nearer end of the range (for one-sided kinds, to the
+upper end; :meth:`MismatchKind.max_spread`). Uniform draws then stay inside; a normal
+draw outside is drawn again from the same stream, so ``normal`` is N(nominal, ε²)
+truncated to the range (at most about a third of draws are redrawn).
 """
 
 from __future__ import annotations
@@ -40,8 +65,10 @@ from wf_mujoco.sim.sensors import SensorNoise
 __all__ = [
     "DISTRIBUTIONS",
     "KINDS",
+    "MAX_LATENCY",
     "MISMATCH",
     "MISMATCH_KINDS",
+    "SCALE_RANGE",
     "Distribution",
     "MismatchKind",
     "MismatchSample",
@@ -60,7 +87,11 @@ __all__ = [
 ]
 
 KINDS = ("model", "rebuild", "sensor", "latency", "initial_state")
-_SCALE_MIN = 0.05
+SCALE_RANGE = (0.05, 20.0)
+"""The range [low, high] of every multiplicative ``*_scale`` kind but sensor noise (×)."""
+MAX_LATENCY = 100
+"""The most control periods of ``control_latency`` (each one an action held in a queue)."""
+_REDRAWS = 10_000  # a truncated normal redraws at most this often (p ≥ 0.68 per draw)
 
 _FILTERS = (int(mujoco.mjtDyn.mjDYN_FILTER), int(mujoco.mjtDyn.mjDYN_FILTEREXACT))
 _GAINS = (int(mujoco.mjtGain.mjGAIN_FIXED), int(mujoco.mjtGain.mjGAIN_AFFINE))
@@ -283,10 +314,11 @@ class MismatchKind:
         name: registry name (``"mass_scale"``).
         kind: how it reaches the world, one of :data:`KINDS`.
         nominal: the value of the unperturbed world (1 for scales, 0 for offsets).
-        low, high: valid range; sampled values are clipped to it.
+        low, high: the valid range of the value; a value outside it is an error
+            (:meth:`check`), never clipped.
         unit: unit of the value (``"×"`` for scales).
         description: one line for listings.
-        integer: values are whole numbers (rounded after drawing).
+        integer: values are whole numbers (random draws are rounded).
         one_sided: the nominal sits at ``low``: random draws use |ξ|, so that a spread ε
             gives values in [nominal, nominal + ε] rather than half of them at nominal.
         requires: capability tags the robot's system needs for the kind to act on it
@@ -319,11 +351,34 @@ class MismatchKind:
         if (self.kind == "model") != (self.edit is not None):
             raise ConfigError(f"{self.name}: exactly the 'model' kinds have an edit function")
 
-    def clip(self, value: float) -> float:
-        """``value`` clipped to [low, high], rounded first if the kind is integer."""
-        if self.integer:
-            value = float(np.rint(value))
-        return float(min(max(value, self.low), self.high))
+    def in_range(self, value: float) -> bool:
+        """Whether ``value`` is a valid value: in [low, high] (and whole, if integer)."""
+        ok = math.isfinite(value) and self.low <= value <= self.high
+        return ok and (not self.integer or float(value).is_integer())
+
+    def range_text(self) -> str:
+        """``"[0.05, 20] (×)"``: the range and unit, for messages."""
+        whole = ", whole numbers" if self.integer else ""
+        return f"[{self.low:g}, {self.high:g}] ({self.unit}{whole})"
+
+    def check(self, value: float) -> float:
+        """``value`` as a float, or a one-line ConfigError naming the range."""
+        if not self.in_range(value):
+            raise ConfigError(
+                f"{self.name} = {value:g} is outside its range {self.range_text()}; "
+                f"give a value in it (nominal {self.nominal:g})",
+                key=f"mismatch.{self.name}",
+            )
+        return float(value)
+
+    def max_spread(self) -> float:
+        """The largest ε of a ``uniform`` or ``normal`` distribution of this kind.
+
+        The distance from the nominal to the nearer end of the range (to ``high`` for
+        one-sided kinds, whose draws use |ξ|); ``inf`` for an unbounded range.
+        """
+        up = self.high - self.nominal
+        return up if self.one_sided else min(self.nominal - self.low, up)
 
 
 MISMATCH = Registry("mismatch", group="wf_mujoco.mismatch")
@@ -372,12 +427,10 @@ def mismatch_kind(name: str) -> MismatchKind:
     return MISMATCH_KINDS[name]
 
 
-_INF = math.inf
-
-
 def _scale(name: str, kind: str, description: str, edit: _Edit | None = None) -> MismatchKind:
-    """A multiplicative kind: nominal 1, range [0.05, ∞)."""
-    return MismatchKind(name, kind, 1.0, _SCALE_MIN, _INF, "×", description, edit=edit)
+    """A multiplicative kind: nominal 1, range :data:`SCALE_RANGE`."""
+    low, high = SCALE_RANGE
+    return MismatchKind(name, kind, 1.0, low, high, "×", description, edit=edit)
 
 
 for _kind in (
@@ -386,7 +439,7 @@ for _kind in (
     _scale("actuator_gain_scale", "model", "actuator gain and bias (servo stiffness)", _edit_gain),
     _scale("actuator_limit_scale", "model", "actuator ctrlrange and forcerange", _edit_limit),
     MismatchKind(
-        "actuator_lag", "model", 0.0, 0.0, _INF, "s",
+        "actuator_lag", "model", 0.0, 0.0, 10.0, "s",
         "time constant added to the actuators' first-order filters",
         one_sided=True, edit=_edit_lag,
     ),
@@ -405,19 +458,19 @@ for _kind in (
     ),
     _scale("gravity_scale", "model", "gravity (opt.gravity)", _edit_gravity),
     MismatchKind(
-        "sensor_noise_scale", "sensor", 1.0, 0.0, _INF, "×",
+        "sensor_noise_scale", "sensor", 1.0, 0.0, 100.0, "×",
         "standard deviations of the sensor noise",
     ),
     MismatchKind(
-        "sensor_bias", "sensor", 0.0, -_INF, _INF, "sensor units",
+        "sensor_bias", "sensor", 0.0, -100.0, 100.0, "sensor units",
         "offset added to every observation component",
     ),
     MismatchKind(
-        "control_latency", "latency", 0.0, 0.0, _INF, "control periods",
+        "control_latency", "latency", 0.0, 0.0, MAX_LATENCY, "control periods",
         "delay between computing an action and applying it", integer=True, one_sided=True,
     ),
     MismatchKind(
-        "initial_state_error", "initial_state", 0.0, 0.0, _INF, "× scale",
+        "initial_state_error", "initial_state", 0.0, 0.0, 100.0, "× scale",
         "standard deviation of the start-state error", one_sided=True,
     ),
 ):  # fmt: skip
@@ -438,8 +491,10 @@ class Distribution:
     - ``uniform``: value = nominal + ε·ξ, ξ ~ U(−1, 1).
     - ``normal``: value = nominal + ε·ξ, ξ ~ N(0, 1).
 
-    For one-sided kinds ξ is replaced by |ξ|; the value is then clipped to the kind's
-    range (and rounded for integer kinds). ε = 0 gives the nominal value.
+    For one-sided kinds ξ is replaced by |ξ|; values of integer kinds are rounded. ε = 0
+    gives the nominal value. Nothing is clipped: :class:`MismatchSpec` keeps fixed values
+    and uniform supports inside the kind's range, and a normal value outside it is drawn
+    again (N(nominal, ε²) truncated to the range).
     """
 
     name: str
@@ -450,15 +505,23 @@ class Distribution:
 
     def draw(self, kind: MismatchKind, eps: float, rng: np.random.Generator) -> float:
         """One value of ``kind`` for magnitude ``eps``."""
-        if self.name == "fixed":
-            xi = 1.0
-        elif self.name == "uniform":
-            xi = float(rng.uniform(-1.0, 1.0))
-        else:
-            xi = float(rng.standard_normal())
-        if kind.one_sided and self.name != "fixed":
-            xi = abs(xi)
-        return kind.clip(kind.nominal + eps * xi)
+        for _ in range(_REDRAWS):
+            if self.name == "fixed":
+                xi = 1.0
+            elif self.name == "uniform":
+                xi = float(rng.uniform(-1.0, 1.0))
+            else:
+                xi = float(rng.standard_normal())
+            if kind.one_sided and self.name != "fixed":
+                xi = abs(xi)
+            value = kind.nominal + eps * xi
+            if kind.integer:
+                value = float(np.rint(value))
+            if kind.in_range(value):
+                return value
+            if self.name != "normal":
+                break
+        return kind.check(value)  # a spec checked by MismatchSpec never gets here
 
 
 @dataclass(frozen=True)
@@ -517,12 +580,30 @@ def _parse_value(name: str, text: object, source: str | None) -> Perturbation:
         raise ConfigError(e.detail, source=source, key=f"mismatch.{name}") from None
 
 
+def _check_range(name: str, kind: MismatchKind, p: Perturbation) -> None:
+    """ConfigError unless ``p`` keeps ``kind``'s values in its range (module docstring)."""
+    if p.distribution.name == "fixed":
+        kind.check(kind.nominal + p.eps)
+        return
+    limit = kind.max_spread()
+    if p.eps > limit:
+        side = "above" if kind.one_sided else "outside"
+        raise ConfigError(
+            f"{name}={p} spreads {side} its range {kind.range_text()} around the nominal "
+            f"{kind.nominal:g}; the largest {p.distribution.name} spread is {limit:g}",
+            key=f"mismatch.{name}",
+        )
+
+
 @dataclass(frozen=True)
 class MismatchSpec(Mapping[str, Perturbation]):
     """A mapping from mismatch names to :class:`Perturbation` (distribution, ε).
 
     Build it from a dict, from CLI strings with :meth:`parse`, or from a config table
     with :meth:`from_mapping`. Names must be registered in :data:`MISMATCH_KINDS`.
+    Every perturbation is checked against its kind's range (the module docstring): a
+    fixed value outside it, or a spread beyond :meth:`MismatchKind.max_spread`, is a
+    one-line ConfigError.
     """
 
     perturbations: Mapping[str, Perturbation]
@@ -539,6 +620,7 @@ class MismatchSpec(Mapping[str, Perturbation]):
                     f"e.g. {name}=fixed:{round(p.eps)}",
                     key=f"mismatch.{name}",
                 )
+            _check_range(name, kind, p)
             items[name] = p
         object.__setattr__(self, "perturbations", MappingProxyType(dict(sorted(items.items()))))
 
@@ -562,7 +644,14 @@ class MismatchSpec(Mapping[str, Perturbation]):
             if name in out:
                 raise ConfigError(f"mismatch {name!r} given twice; give it once", source=source)
             out[name] = _parse_value(name, value, source)
-        return cls(out)
+        return cls._located(out, source)
+
+    @classmethod
+    def _located(cls, items: Mapping[str, Perturbation], source: str | None) -> MismatchSpec:
+        try:
+            return cls(items)
+        except ConfigError as e:
+            raise ConfigError(e.detail, source=source, key=e.key) from None
 
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, object], *, source: str | None = None) -> MismatchSpec:
@@ -572,7 +661,9 @@ class MismatchSpec(Mapping[str, Perturbation]):
                 raise UnknownNameError(
                     "mismatch", name, MISMATCH_KINDS, source=source, key=f"mismatch.{name}"
                 )
-        return cls({name: _parse_value(name, v, source) for name, v in cfg.items()})
+        return cls._located(
+            {name: _parse_value(name, v, source) for name, v in cfg.items()}, source
+        )
 
     def to_strings(self) -> list[str]:
         """The ``KEY=dist:eps`` strings that :meth:`parse` turns back into this spec."""
