@@ -19,11 +19,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 
 import numpy as np
 
-from wf_mujoco.errors import WfError
+from wf_mujoco.errors import WfError, not_utf8_error, os_error_message
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -31,6 +32,12 @@ def _parser() -> argparse.ArgumentParser:
         prog="wf-mujoco",
         description="Motion Planning: Wild Frontiers, runnable: plans on simplified models, "
         "executed in MuJoCo.",
+    )
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        default=os.environ.get("WF_MUJOCO_DEBUG", "") not in ("", "0"),
+        help="show the traceback of every error (also: WF_MUJOCO_DEBUG=1)",
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -76,14 +83,16 @@ def _parser() -> argparse.ArgumentParser:
             metavar="KEY=VALUE",
             help="a mismatch, e.g. mass_scale=1.2 or friction_scale=uniform:0.3 (repeatable)",
         )
-        p.add_argument("--seed", type=int, default=0)
+        p.add_argument("--seed", type=seed_argument, default=0, help=SEED_HELP)
         p.add_argument("--horizon", type=float, help="seconds (default: the scenario's)")
 
     def video_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("--camera", default="track", choices=["track", "top"])
         p.add_argument("--width", type=int, default=320)
         p.add_argument("--height", type=int, default=240)
-        p.add_argument("--fps", type=float, help="frames per second (default: real time)")
+        p.add_argument(
+            "--fps", type=positive_float, help="frames per second (default: real time)"
+        )
         p.add_argument(
             "--quality",
             default="fast",
@@ -114,7 +123,7 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help=f"the mismatched setting (default: {' '.join(DEFAULT_GAP_MISMATCH)})",
     )
-    gap.add_argument("--seed", type=int, default=0)
+    gap.add_argument("--seed", type=seed_argument, default=0, help=SEED_HELP)
     gap.add_argument("--json", action="store_true", help="print JSON rows")
 
     suite = sub.add_parser("suite", help="robustness evaluation suites").add_subparsers(
@@ -419,6 +428,33 @@ def _scenarios_show(args: argparse.Namespace) -> None:
         )
     if args.out:
         print(f"figure: {save_figure(scenario_figure(sc), args.out)}")
+
+
+MAX_SEED = 2**63 - 1
+SEED_HELP = f"the world's seed, a whole number 0 to {MAX_SEED} (default: 0)"
+
+
+def seed_argument(text: str) -> int:
+    """An argparse type: a seed, a whole number in [0, 2**63) (NumPy's SeedSequence takes
+    any non-negative integer; the results store keeps 64-bit signed ones)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"a seed is 0 to {MAX_SEED}, got {value}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
 
 
 def parse_params(items: list[str], option: str) -> dict:

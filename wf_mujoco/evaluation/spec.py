@@ -74,16 +74,33 @@ refused, naming the file. :func:`load_suite_text` with ``bundles`` parses a suit
 those texts alone.
 
 Each cell is (scenario, plan, filter, sweep mismatch, distribution, ε); a sweep skips the
-scenarios whose robot it cannot act on (thrusters on a car, wheels on the lander). Its
-rollout i runs in a world seeded by (suite seed, cell, i), so results do not depend on
-how the rollouts are spread over workers.
+scenarios whose robot it cannot act on (thrusters on a car, wheels on the lander), and a
+sweep that acts on none of them is refused. Its rollout i runs in a world seeded by
+(suite seed, cell, i), so results do not depend on how the rollouts are spread over
+workers.
+
+A suite must be able to finish, so what would make two cells one is refused when it
+loads, with a line naming it: a magnitude listed twice, two sweeps of one mismatch and
+distribution sharing an ε, a filter listed twice or two that resolve to one filter on a
+scenario (``auto`` and ``kalman`` on a linear system), two plans with one name and the
+same parameters. Every plan's and filter's parameters are checked against its factory
+for every scenario, and ``rollouts`` per cell and the suite's total are bounded
+(:data:`MAX_ROLLOUTS`), as is ``batch`` (:data:`MAX_BATCH`).
+
+A suite's identity (:attr:`SuiteSpec.hash`, what a results database compares on resume)
+is the digest of its parsed, normalised form (:func:`canonical_spec`), not of its text: a
+comment, a blank line, key order or ``batch = 8`` written out where it is the default do
+not make another suite; :func:`spec_difference` names what does.
 """
 
 from __future__ import annotations
 
 import hashlib
 import itertools
+import json
+import math
 import os
+import tomllib
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -141,6 +158,27 @@ TOP_KEYS = [
     "scenario",
 ]
 KEEP = ("none", "failed", "all")
+
+MAX_ROLLOUTS = 1_000_000
+"""The most rollouts a suite may hold, per cell (``rollouts``) and in all its cells: more
+would take the store and a report beyond what one SQLite file and one machine serve."""
+
+MAX_BATCH = 4096
+"""The most worlds one task runs together (``batch``): each holds its own MuJoCo data."""
+
+_DEFAULTS: dict[str, Any] = {
+    "description": "",
+    "seed": 0,
+    "batch": 8,
+    "time_limit": 600.0,
+    "keep_trajectories": "none",
+    "metrics": list(METRICS),
+    "filters": ["auto"],
+    "sweeps": [],
+    "background": {},
+    "scenario": {},
+}
+_FLOAT_KEYS = ("horizon", "time_limit")
 
 
 @dataclass(frozen=True)
@@ -222,9 +260,10 @@ class SuiteSpec:
 
     @property
     def hash(self) -> str:
-        """SHA-256 of the spec text: a different text is a different suite (the scenarios'
-        own texts are compared one by one, by their bundles' digests)."""
-        return hashlib.sha256(self.text.encode()).hexdigest()
+        """SHA-256 of the parsed spec (:func:`spec_digest`): a comment or layout change is
+        the same suite, a changed value another (the scenarios' own texts are compared one
+        by one, by their bundles' digests)."""
+        return spec_digest(self.text)
 
     @property
     def bundles(self) -> dict[str, ScenarioBundle]:
@@ -314,7 +353,17 @@ def load_suite_text(
     name = as_str(doc.get("name", default_name), src, "name")
     seed = _int(doc.get("seed", 0), src, "seed", minimum=0)
     rollouts = _int(require(doc, "rollouts", src, None), src, "rollouts", minimum=1)
+    if rollouts > MAX_ROLLOUTS:
+        raise src.error(
+            "rollouts",
+            f"rollouts = {rollouts} is more than a suite may hold ({MAX_ROLLOUTS} rollouts in "
+            "all its cells): lower it, or split the suite",
+        )
     batch = _int(doc.get("batch", 8), src, "batch", minimum=1)
+    if batch > MAX_BATCH:
+        raise src.error(
+            "batch", f"batch = {batch} is more than the {MAX_BATCH} worlds a task may run"
+        )
     horizon = doc.get("horizon")
     horizon = None if horizon is None else as_float(horizon, src, "horizon", positive=True)
     time_limit = as_float(doc.get("time_limit", 600.0), src, "time_limit", positive=True)
@@ -330,6 +379,7 @@ def load_suite_text(
         base_dir = Path(origin).parent if not origin.startswith("<") else Path.cwd()
     sources, loaded = scenario_sources(doc, src, base_dir, bundles)
     filters = tuple(as_names(doc.get("filters", ["auto"]), src, "filters"))
+    _no_repeats(filters, src, "filters", "filter")
     for f in filters:
         if f in PSEUDO_FILTERS:
             continue
@@ -378,19 +428,90 @@ def load_suite_text(
 
 
 def _check_combinations(spec: SuiteSpec, src: TomlSource) -> None:
-    """Every (scenario, plan, filter) must be buildable: say which is not, and why."""
+    """Every (scenario, plan, filter) must be buildable, every sweep act on a scenario,
+    every cell come once and the rollouts stay bounded: say which is not, and why."""
+    cells = 0
     for sc_name in spec.scenarios:
         system = spec.scenario(sc_name).system
         for i, plan in enumerate(spec.plans):
             try:
-                check_plan(plan.name, system, plan.params)
+                entry = check_plan(plan.name, system, plan.params)
+                _check_param_types(entry, plan.params, "plan")
             except ConfigError as exc:
                 raise src.error(f"plans.{i}", f"scenario {sc_name!r}: {exc.detail}") from None
+        resolved: dict[str, str] = {}
         for f in spec.filters:
+            name = resolve_filter(f, system)
             try:
-                check_filter(resolve_filter(f, system), system)
+                check_filter(name, system)
             except ConfigError as exc:
                 raise src.error("filters", f"scenario {sc_name!r}: {exc.detail}") from None
+            if name in resolved:
+                raise src.error(
+                    "filters",
+                    f"filters {resolved[name]!r} and {f!r} are both {name!r} on scenario "
+                    f"{sc_name!r}, so their cells would be one: list it once",
+                )
+            resolved[name] = f
+        magnitudes = sum(
+            len(s.magnitudes) for s in spec.sweeps if mismatch_applies(s.mismatch, system)
+        )
+        cells += len(spec.plans) * len(spec.filters) * (magnitudes if spec.sweeps else 1)
+    for i, sweep in enumerate(spec.sweeps):
+        if not any(
+            mismatch_applies(sweep.mismatch, spec.scenario(n).system) for n in spec.scenarios
+        ):
+            raise src.error(
+                f"sweeps.{i}.mismatch",
+                f"mismatch {sweep.mismatch!r} acts on none of the scenarios "
+                f"({', '.join(spec.scenarios)}), so this sweep adds no cell: remove it or add "
+                "a scenario it acts on (`wf-mujoco mismatch list` says what each needs)",
+            )
+    if cells * spec.rollouts > MAX_ROLLOUTS:
+        raise src.error(
+            "rollouts",
+            f"the suite holds {cells * spec.rollouts} rollouts ({cells} cells × "
+            f"{spec.rollouts}), more than the {MAX_ROLLOUTS} a suite may: lower rollouts, or "
+            "split the suite",
+        )
+    seen: set[str] = set()
+    for cell in spec.cells():
+        if cell.key in seen:  # a safety net: the checks above name the usual causes
+            raise src.error("scenarios", f"cell {cell.key!r} comes twice; make the cells differ")
+        seen.add(cell.key)
+
+
+def _check_param_types(entry: Any, params: Mapping[str, Any], kind: str) -> None:
+    """ConfigError for a parameter whose value is not of its default's kind (a string where
+    the factory takes a number, a NaN): found now, not when every rollout fails."""
+    defaults, _ = entry.parameters()
+    for key, value in params.items():
+        default = defaults.get(key)
+        if isinstance(default, bool):
+            ok, want = isinstance(value, bool), "true or false"
+        elif isinstance(default, int | float):
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            ok, want = ok and not math.isnan(value), "a number"
+        elif isinstance(default, str):
+            ok, want = isinstance(value, str), "a string"
+        else:
+            continue
+        if not ok:
+            raise ConfigError(
+                f"{kind} {entry.name!r}: parameter {key!r} must be {want} (default "
+                f"{default!r}), got {value!r}"
+            )
+
+
+def _no_repeats(values: Any, src: TomlSource, key: str, what: str) -> None:
+    """ConfigError naming the first value listed twice: its cells would be one cell."""
+    seen = []
+    for value in values:
+        if value in seen:
+            raise src.error(
+                key, f"{what} {value!r} is listed twice, so its cells would be one: list it once"
+            )
+        seen.append(value)
 
 
 def _plans(doc: dict, src: TomlSource) -> tuple[PlanEntry, ...]:
@@ -422,6 +543,13 @@ def _plans(doc: dict, src: TomlSource) -> tuple[PlanEntry, ...]:
                 f"{section}.label", f"label {label!r} is used twice; give each plan its own"
             )
         labels.add(label)
+        for other in out:
+            if other.name == name and other.params == params:
+                raise src.error(
+                    section,
+                    f"plans {other.label!r} and {label!r} are both {name!r} with the same "
+                    "params, so they would run the same rollouts twice: list it once",
+                )
         out.append(PlanEntry(name, dict(params), label))
     return tuple(out)
 
@@ -460,6 +588,15 @@ def _sweeps(doc: dict, src: TomlSource) -> tuple[Sweep, ...]:
                 f"{section}.magnitudes", "magnitudes must be a non-empty list of ε values"
             )
         values = tuple(as_float(m, src, f"{section}.magnitudes") for m in mags)
+        _no_repeats(values, src, f"{section}.magnitudes", f"{name} magnitude")
+        for j, other in enumerate(out):
+            shared = [eps for eps in values if eps in other.magnitudes]
+            if (other.mismatch, other.distribution) == (name, dist) and shared:
+                raise src.error(
+                    section,
+                    f"sweeps {j} and {i} both run {name} {dist} at ε = {shared[0]!r}, so "
+                    "their cells would be one: list each magnitude in one sweep",
+                )
         try:
             for eps in values:
                 MismatchSpec.from_mapping({name: f"{dist}:{eps!r}"})
@@ -469,6 +606,76 @@ def _sweeps(doc: dict, src: TomlSource) -> tuple[Sweep, ...]:
             ) from None
         out.append(Sweep(name, dist, values))
     return tuple(out)
+
+
+def canonical_spec(doc: Mapping[str, Any]) -> dict[str, Any]:
+    """A parsed suite (the TOML as a dict) in normal form, what its identity is made of:
+    defaults filled in, a plan's label and params, a sweep's distribution, ``horizon``,
+    ``time_limit`` and magnitudes as floats. Comments and layout are gone with parsing."""
+    out: dict[str, Any] = {**_DEFAULTS, **doc}
+    for key in _FLOAT_KEYS:
+        if isinstance(out.get(key), int) and not isinstance(out[key], bool):
+            out[key] = float(out[key])
+    if isinstance(out.get("plans"), list):
+        out["plans"] = [
+            {"params": {}, "label": p.get("name"), **p} if isinstance(p, dict) else p
+            for p in out["plans"]
+        ]
+    if isinstance(out["sweeps"], list):
+        sweeps = []
+        for sweep in out["sweeps"]:
+            if isinstance(sweep, dict):
+                sweep = {"distribution": "uniform", **sweep}
+                mags = sweep.get("magnitudes")
+                if isinstance(mags, list):
+                    sweep["magnitudes"] = [
+                        float(m) if isinstance(m, int) and not isinstance(m, bool) else m
+                        for m in mags
+                    ]
+            sweeps.append(sweep)
+        out["sweeps"] = sweeps
+    return out
+
+
+def _canonical_json(text: str) -> str | None:
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return None
+    return json.dumps(canonical_spec(doc), sort_keys=True, default=str, separators=(",", ":"))
+
+
+def spec_digest(text: str) -> str:
+    """SHA-256 of a suite's canonical form (:func:`canonical_spec`), a suite's identity; of
+    the text itself if it is not TOML."""
+    canonical = _canonical_json(text)
+    return hashlib.sha256((text if canonical is None else canonical).encode()).hexdigest()
+
+
+def spec_difference(old: str, new: str) -> str | None:
+    """What differs between two suite texts once parsed, as a phrase (``"rollouts (8 →
+    16), plans"``), or None where they are one suite (a comment or layout change)."""
+    try:
+        a, b = canonical_spec(tomllib.loads(old)), canonical_spec(tomllib.loads(new))
+    except tomllib.TOMLDecodeError:
+        return None if old == new else "its text"
+    if _canonical_json(old) == _canonical_json(new):
+        return None
+    missing = object()
+    parts = []
+    for key in sorted(set(a) | set(b)):
+        va, vb = a.get(key, missing), b.get(key, missing)
+        if json.dumps(va, sort_keys=True, default=str) == json.dumps(
+            vb, sort_keys=True, default=str
+        ):
+            continue
+        short = all(isinstance(v, str | int | float | bool) or v is missing for v in (va, vb))
+        if short:
+            show = ["(none)" if v is missing else repr(v) for v in (va, vb)]
+            parts.append(f"{key} ({show[0]} → {show[1]})")
+        else:
+            parts.append(key)
+    return ", ".join(parts)
 
 
 def _int(value: Any, src: TomlSource, key: str, *, minimum: int) -> int:
