@@ -90,9 +90,7 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--camera", default="track", choices=["track", "top"])
         p.add_argument("--width", type=int, default=320)
         p.add_argument("--height", type=int, default=240)
-        p.add_argument(
-            "--fps", type=positive_float, help="frames per second (default: real time)"
-        )
+        p.add_argument("--fps", type=positive_float, help="frames per second (default: real time)")
         p.add_argument(
             "--quality",
             default="fast",
@@ -574,16 +572,69 @@ def main(argv: list[str] | None = None) -> int:
     }
     try:
         handlers[(args.command, getattr(args, "action", None))](args)
-    except WfError as exc:
-        print(f"wf-mujoco: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("wf-mujoco: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `wf-mujoco plans list | head`
         sys.stderr.close()
         return 0
+    except (WfError, OSError, UnicodeDecodeError) as exc:
+        if args.debug:
+            raise
+        print(f"wf-mujoco: error: {_one_line(exc, args)}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug: its traceback is what a report needs, so keep it
+        if args.debug:
+            raise
+        import traceback
+
+        traceback.print_exc()
+        print(
+            f"wf-mujoco: internal error: {type(exc).__name__}; this is a bug (of wf-mujoco or "
+            "a plugin): please report it with the traceback above",
+            file=sys.stderr,
+        )
+        return 70  # EX_SOFTWARE
     return 0
+
+
+OUTPUT_OPTIONS = ("out", "csv", "parquet", "save", "video", "ompl")
+"""The options that name a file or directory the command writes."""
+
+
+def _one_line(exc: Exception, args: argparse.Namespace) -> str:
+    """The one-line message of an ordinary mistake: a WfError, a file's OSError, bad bytes."""
+    if isinstance(exc, WfError):
+        return " ".join(str(exc).split("\n"))
+    if isinstance(exc, UnicodeDecodeError):
+        return str(not_utf8_error(exc, "the input"))
+    return os_error_message(exc, verb=_verb(exc, args))
+
+
+def _verb(exc: OSError, args: argparse.Namespace) -> str:
+    """``write`` when the failing path is (inside, or a parent of) a path the command
+    writes, ``read`` when it is one it reads, else ``open``."""
+    if exc.filename is None:
+        return "open"
+    failed = os.path.abspath(os.fsdecode(exc.filename))
+    written = [getattr(args, o, None) for o in OUTPUT_OPTIONS]
+    read = [getattr(args, o, None) for o in ("scenario", "suite", "name")]
+    if (args.command, getattr(args, "action", None)) == ("suite", "run"):
+        written.append(args.db)
+    else:
+        read.append(getattr(args, "db", None))
+    for verb, given in (("write", written), ("read", read)):
+        for value in given:
+            if not isinstance(value, str) or not value:
+                continue
+            path = os.path.abspath(value)
+            if failed == path or _inside(failed, path) or _inside(path, failed):
+                return verb
+    return "open"
+
+
+def _inside(path: str, directory: str) -> bool:
+    return path.startswith(directory.rstrip(os.sep) + os.sep)
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ with every view it makes working."""
 from __future__ import annotations
 
 import math
+import re
 import sqlite3
 from pathlib import Path
 
@@ -166,3 +167,71 @@ def test_a_rollout_that_raised_is_charged_its_scenarios_horizon(suite_db, tmp_pa
     assert moved["solved"] == 0 and moved["time"] == pytest.approx(other["steps"] * 0.1)
     assert all(r["time"] is not None for r in got["runs"])
     assert len(got["bestPlannerConfigs"]) == len(names) == 3
+
+
+HOSTILE_SUITE = """\
+name = "hostile"
+seed = 1
+rollouts = 1
+batch = 1
+horizon = 1.0
+scenarios = ["open-field"]
+filters = ["perfect"]
+[[plans]]
+name = "open-loop"
+label = "x /../../../../{escape}/pwned"
+[[plans]]
+name = "tracker"
+label = "<script>alert(1)</script>"
+[[sweeps]]
+mismatch = "mass_scale"
+distribution = "uniform"
+magnitudes = [0.0]
+"""
+"""A suite whose plan labels climb out of the report and carry HTML; ``{escape}`` makes
+the climb land inside the test's directory, where the test can see it."""
+
+
+def test_a_hostile_database_writes_only_inside_the_report(tmp_path, monkeypatch):
+    import wf_mujoco.assembly
+
+    work = tmp_path / "a" / "b" / "c"
+    work.mkdir(parents=True)
+    db = work / "hostile.db"
+    # From out/videos, ../../../../ is tmp_path/a: the old name wrote tmp_path/a/x/pwned_*.
+    text = HOSTILE_SUITE.replace("{escape}", "x")
+    run_suite(load_suite_text(text, origin="hostile.toml"), db, progress=False)
+    rendered = []
+
+    def fake_render(run, path, **kwargs):  # the name is the point, not the frames
+        rendered.append(Path(path))
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_bytes(b"\0" * 16)
+        return Path(path)
+
+    monkeypatch.setattr(wf_mujoco.assembly, "render_run", fake_render)
+    out = work / "report"
+    before = {p for p in tmp_path.rglob("*")}
+    with ResultStore(db) as store:
+        files = report_suite(store, out)
+    new = {p for p in tmp_path.rglob("*")} - before
+    assert new and all(p.is_relative_to(out) for p in new), sorted(new)
+    assert len(rendered) == 4 and all(p.parent == out / "videos" for p in rendered)
+    for p in rendered:
+        assert p.suffix == ".mp4" and re.fullmatch(r"[A-Za-z0-9._-]+", p.name), p.name
+    assert {p for p in new if p.is_file()} == set(files.values())
+    md = (out / "summary.md").read_text(encoding="utf-8")
+    page = (out / "summary.html").read_text(encoding="utf-8")
+    for text in (md[: md.index("## Suite specification")], page):
+        assert "<script" not in text
+    assert all(f"]({name})" in md for name in files if name.startswith("videos/"))
+
+
+def test_video_names_are_one_safe_component():
+    from wf_mujoco.evaluation.reporting import video_name
+
+    assert video_name("bug-trap open-loop worst") == "videos/bug-trap_open-loop_worst.mp4"
+    for label in ("x /../../../../tmp/pwned worst", "/etc/passwd typical", ".. ..", ""):
+        name = video_name(label)
+        assert re.fullmatch(r"videos/[A-Za-z0-9_-][A-Za-z0-9._-]*\.mp4", name), name
+    assert video_name("a b worst") != video_name("a_b worst")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from wf_mujoco.evaluation.report import write_ompl_benchmark_log, write_report
 from wf_mujoco.evaluation.store import ResultStore
+from wf_mujoco.paths import inside, safe_name
 from wf_mujoco.planning.ompl_log import cpu_info
 
 
@@ -39,6 +40,21 @@ def pick_videos(rows: list[dict]) -> dict[str, dict]:
     return chosen
 
 
+def video_name(label: str) -> str:
+    """The file of a video, relative to the report's directory: ``videos/<name>.mp4``.
+
+    ``label`` holds the scenario and plan names of a suite spec (from a database that
+    may have been mailed in), so it is made one safe file-name component
+    (:func:`wf_mujoco.paths.safe_name`): ``bug-trap open-loop worst`` gives
+    ``videos/bug-trap_open-loop_worst.mp4``, and no label leaves ``videos/``. Words with
+    other characters (``_`` included, so ``a b`` and ``a_b`` stay apart) get a hash.
+    """
+    words = label.split(" ")
+    if all(w and safe_name(w) == w and "_" not in w for w in words):
+        return f"videos/{'_'.join(words)}.mp4"
+    return f"videos/{safe_name(label)}.mp4"
+
+
 def report_suite(
     store: ResultStore,
     out: str | Path,
@@ -48,6 +64,9 @@ def report_suite(
     progress: bool = False,
 ) -> dict[str, Path]:
     """Write the report of the suite in ``store`` to ``out``; returns the files written.
+
+    Every file name made from the stored spec's names is sanitised and checked to land
+    inside ``out`` (see :func:`video_name` and :func:`~wf_mujoco.evaluation.report.write_report`).
 
     Raises:
         RuntimeError: a re-simulated rollout does not reproduce its stored metrics.
@@ -68,9 +87,15 @@ def report_suite(
                     f"{label}: re-simulating cell {row['cell']} rollout {row['index']} "
                     f"(seed {row['seed']}) did not reproduce its stored metrics"
                 )
-            name = "videos/" + "_".join(label.split()) + ".mp4"
+            name = video_name(label)
             render_run(
-                run, out / name, camera="top", fps=10, width=256, height=192, progress=progress
+                run,
+                inside(out, name),
+                camera="top",
+                fps=10,
+                width=256,
+                height=192,
+                progress=progress,
             )
             links[f"{label}: {row['outcome']}, final error {row['final_error']:.3g}"] = name
     files = write_report(
