@@ -24,7 +24,7 @@ import sys
 
 import numpy as np
 
-from wf_mujoco.errors import WfError, not_utf8_error, os_error_message
+from wf_mujoco.errors import WfError, not_utf8_error, os_error_message, shorten
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -374,6 +374,16 @@ def _suite_report(args: argparse.Namespace) -> None:
     from wf_mujoco.evaluation.reporting import report_suite
 
     with _existing_db(args.db) as store:
+        status = store.status()
+        if not status["done"]:
+            raise WfError(
+                f"{args.db}: nothing to report, "
+                + (
+                    "its suite has no cells; run a suite with at least one cell"
+                    if not status["total"]
+                    else "no rollout has finished yet; run `wf-mujoco suite run` on it first"
+                )
+            )
         files = report_suite(store, args.out, videos=not args.no_videos, ompl=args.ompl)
     for kind, path in files.items():
         print(f"{kind}: {path}")
@@ -407,6 +417,8 @@ def _scenarios_show(args: argparse.Namespace) -> None:
     from wf_mujoco import scenarios
     from wf_mujoco.render import save_figure, scenario_figure
 
+    if args.out:
+        _check_figure_suffix(args.out)
     sc = scenarios.load(args.name)
     system = sc.system
     with np.printoptions(precision=4, suppress=True):
@@ -426,6 +438,20 @@ def _scenarios_show(args: argparse.Namespace) -> None:
         )
     if args.out:
         print(f"figure: {save_figure(scenario_figure(sc), args.out)}")
+
+
+def _check_figure_suffix(path: str) -> None:
+    """WfError unless ``path`` ends in a suffix matplotlib writes (.png, .pdf, .svg, ...)."""
+    from matplotlib.figure import Figure
+
+    formats = Figure().canvas.get_supported_filetypes()
+    suffix = os.path.splitext(path)[1].lower().lstrip(".")
+    if suffix not in formats:
+        got = f"'.{suffix}'" if suffix else "no suffix"
+        raise WfError(
+            f"--out {shorten(path)}: a figure file ends in one of "
+            f"{', '.join('.' + f for f in sorted(formats))}; got {got}"
+        )
 
 
 MAX_SEED = 2**63 - 1
