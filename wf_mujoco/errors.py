@@ -137,6 +137,8 @@ def os_error_message(exc: OSError, *, verb: str = "open") -> str:
         parent = _missing_parent(Path(name))
         if parent is not None:
             reason = f"no such directory {shorten(str(parent))}; create it or choose another path"
+        elif verb.startswith("write"):
+            reason = "no file can be created there; choose another path"
     return f"cannot {verb} {shown}: {reason}"
 
 
