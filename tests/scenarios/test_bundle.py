@@ -243,3 +243,71 @@ def test_a_builtin_scenario_bundles_without_files():
     assert sc.name == ref.name and np.array_equal(sc.start, ref.start)
     with pytest.raises(ConfigError, match="unknown scenario 'nope'"):
         bundle_builtin("nope")
+
+
+def test_a_symbolic_link_out_of_the_scenario_directory_is_refused(tmp_path):
+    secret = tmp_path / "secret"
+    secret.mkdir()
+    (secret / "badge.obj").write_text(BADGE)
+    (secret / "main.xml").write_text(MAIN)
+    root = scenario_dir(tmp_path)
+    mesh = root / "robot/meshes/badge.obj"
+    mesh.unlink()
+    mesh.symlink_to(secret / "badge.obj")  # a file link
+    one_line(lambda: scenarios.load(root / "push.toml"), "badge.obj", "links to a file outside")
+    mesh.unlink()
+    shutil.rmtree(root / "robot/meshes")
+    (root / "robot/meshes").symlink_to(secret, target_is_directory=True)  # a directory link
+    one_line(lambda: scenarios.load(root / "push.toml"), "badge.obj", "outside")
+    (root / "robot/main.xml").unlink()
+    (root / "robot/main.xml").symlink_to(secret / "main.xml")  # the model itself
+    one_line(lambda: scenarios.load(root / "push.toml"), "main.xml", "outside")
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "fragments"),
+    [
+        ('file="badge.obj"', 'file="/etc/passwd"', ["'/etc/passwd'", "absolute"]),
+        ('meshdir="meshes"', 'meshdir="/etc"', ["meshdir='/etc'", "outside"]),
+        ('meshdir="meshes"', 'assetdir="../.."', ["assetdir='../..'", "outside"]),
+        ('meshdir="meshes"', 'texturedir="../../t"', ["texturedir='../../t'", "outside"]),
+        (
+            '<mesh name="badge" file="badge.obj"/>',
+            '<mesh name="badge" file="badge.obj"/><texture name="t" type="cube" '
+            'fileright="../../../sky.png"/>',
+            ["fileright", "outside"],
+        ),
+        (
+            '<include file="parts/cart.xml"/>',
+            '<include file="parts/cart.xml"/><include file="../../x.xml"/>',
+            ["'../../x.xml'", "outside"],
+        ),
+        # Namespaces, which MuJoCo's parser ignores, do not hide an element from the checks.
+        ('<mujoco model="slider">', '<mujoco model="slider" xmlns="urn:x">', []),
+        (
+            '<mujoco model="slider">\n  <compiler meshdir="meshes"/>',
+            '<mujoco model="slider" xmlns="urn:x">\n  <compiler meshdir="/etc"/>',
+            ["meshdir='/etc'", "outside"],
+        ),
+        # Text MuJoCo parses but Python's XML parser refuses (an unknown entity, text
+        # after the root) cannot be checked: it is refused when it could name a file.
+        ('model="slider"', 'model="a&bogus;"', ["not well-formed XML", "fix the XML"]),
+        ("</mujoco>", '</mujoco><include file="/etc/passwd"/>', ["not well-formed XML"]),
+    ],
+)
+def test_every_file_an_mjcf_names_stays_inside_the_scenario_directory(
+    tmp_path, old, new, fragments
+):
+    assert old in MAIN
+    root = scenario_dir(tmp_path, {**FILES, "robot/main.xml": MAIN.replace(old, new)})
+    if not fragments:  # accepted, and MuJoCo builds the same robot
+        assert scenarios.load(root / "push.toml").true_world.mjcf.files.keys() == FILES.keys()
+        return
+    one_line(lambda: scenarios.load(root / "push.toml"), "main.xml", *fragments)
+
+
+def test_malformed_xml_that_names_no_file_is_left_to_mujocos_message(tmp_path):
+    main = CART.replace("</worldbody>", "<worldbody>")  # mismatched, and names no file
+    root = scenario_dir(tmp_path, {"robot/main.xml": main})
+    sc = scenarios.load(root / "push.toml")
+    one_line(lambda: TrueWorld(sc), "main.xml", "invalid MJCF")

@@ -12,6 +12,7 @@ most :data:`MAX_FILE_BYTES` each are read.
 from __future__ import annotations
 
 import posixpath
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path, PurePosixPath, PureWindowsPath
@@ -30,6 +31,14 @@ MAX_FILES = 1000
 # both unless they are given).
 _MESH_DIR_TAGS = frozenset({"mesh", "skin", "hfield", "flexcomp"})
 _TEXTURE_ATTRS = ("file", "fileright", "fileleft", "fileup", "filedown", "filefront", "fileback")
+# What could name a file in MJCF text: file*, meshdir, texturedir, assetdir attributes.
+_FILE_ATTR = re.compile(rb"(?:file|dir)[A-Za-z]*\s*=")
+
+
+def _local(name: str) -> str:
+    """An element or attribute name without its XML namespace (``{urn:x}mesh`` → ``mesh``):
+    MuJoCo's parser ignores namespaces, so the checks must too."""
+    return name.rpartition("}")[2]
 
 
 # ------------------------------------------------------------------------------- paths
@@ -174,14 +183,28 @@ class _Collector:
 
     def expand(self, rel: str, stack: tuple[str, ...]) -> list[tuple[ET.Element, str]]:
         """Every element of file ``rel`` in document order with includes spliced in,
-        each with the file it is in. A file that is not XML is left to MuJoCo, which
-        reports it when the world is built."""
+        each with the file it is in, names without namespaces. A file that is not XML
+        is left to MuJoCo, which reports it when the world is built, unless it could
+        name a file: MuJoCo's parser accepts some text this one refuses (an unknown
+        entity, text after the root), and a file it read would not have been checked."""
+        data = self.files[rel]
         try:
-            root = ET.fromstring(self.files[rel])
-        except ET.ParseError:
+            root = ET.fromstring(data)
+        except ET.ParseError as exc:
+            if _FILE_ATTR.search(data):
+                raise ConfigError(
+                    f"the MJCF is not well-formed XML ({exc}), so the files it references "
+                    "cannot be checked; fix the XML",
+                    source=self.source.location(rel),
+                ) from None
             return []
         out: list[tuple[ET.Element, str]] = []
         for element in root.iter():
+            if not isinstance(element.tag, str):  # a comment or processing instruction
+                continue
+            element.tag = _local(element.tag)
+            for key in [k for k in element.attrib if k.startswith("{")]:
+                element.attrib.setdefault(_local(key), element.attrib[key])
             if element.tag == "include" and element.get("file") is not None:
                 name = self.path(element.get("file", ""), "", "included file", rel)
                 if name in stack:
