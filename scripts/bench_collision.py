@@ -4,18 +4,24 @@ A 40 m × 40 m workspace with 20 random polygons (non-convex stars and convex hu
 1.0 m × 0.5 m car footprint and N random states (x, y, θ). Prints state checks per
 second of both paths, their ratio and the free fraction, then one summary line.
 
+With ``--setup`` it measures instead the checker's set-up (convex decomposition and
+compiled scene) on large polygons: wall time and tracemalloc peak (numpy allocations are
+traced) per input, then the fast and shapely query rates on that scene in the same run.
+
     PYTHONPATH=. python scripts/bench_collision.py --n 200000 --seed 0
+    PYTHONPATH=. python scripts/bench_collision.py --setup --sizes 1500,5000,20000
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+import tracemalloc
 
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from wf_mujoco.geometry import CollisionChecker, Polygon, RectangleFootprint, Workspace
+from wf_mujoco.geometry import Box, CollisionChecker, Polygon, RectangleFootprint, Workspace
 
 SIZE = 40.0
 
@@ -47,12 +53,87 @@ def checks_per_second(fn, states: np.ndarray, repeats: int) -> tuple[float, np.n
     return len(states) / best, out
 
 
+def ring(n: int, radius: float, centre: float, notch: float | None = None) -> np.ndarray:
+    """A regular ``n``-gon ``(n, 2)``; ``notch``: every other vertex at that radius (a star)."""
+    angles = np.arange(n) * (2.0 * np.pi / n)
+    r = np.full(n, radius)
+    if notch is not None:
+        r[1::2] = notch
+    return centre + r[:, None] * np.column_stack([np.cos(angles), np.sin(angles)])
+
+
+def setup_cases(sizes: list[int], seed: int) -> list[tuple[str, int, object]]:
+    """(name, total vertices, workspace factory): a circle plus 300 small boxes, a convex
+    ``n``-gon and a non-convex ``n``-vertex star, for each ``n`` in ``sizes``; 100 m × 100 m.
+    A factory builds fresh obstacles, whose convex decompositions are not yet cached."""
+    centres = np.random.default_rng(seed).uniform(2.0, 98.0, size=(300, 2))
+
+    def scene(*obstacles) -> Workspace:
+        return Workspace((0.0, 0.0, 100.0, 100.0), obstacles)
+
+    cases = []
+    for n in sizes:
+        cases += [
+            (
+                f"circle {n} + 300 boxes",
+                n + 1200,
+                lambda n=n: scene(
+                    Polygon(ring(n, 20.0, 50.0)), *(Box(tuple(c), (0.5, 0.5)) for c in centres)
+                ),
+            ),
+            (f"convex {n}-gon", n, lambda n=n: scene(Polygon(ring(n, 40.0, 50.0)))),
+            (f"star {n} (non-convex)", n, lambda n=n: scene(Polygon(ring(n, 40.0, 50.0, 36.0)))),
+        ]
+    return cases
+
+
+def bench_setup(sizes: list[int], n: int, seed: int) -> None:
+    """Set-up wall time (untraced) and tracemalloc peak (a second, traced build) per case,
+    then the query rates of both paths on that scene, measured in the same run."""
+    rng = np.random.default_rng(seed)
+    footprint = RectangleFootprint(1.0, 0.5)
+    print(
+        f"{'case':28} {'vertices':>9} {'pieces':>7} {'set-up s':>9} {'peak MB':>8} "
+        f"{'B/vertex':>8} {'fast/s':>10} {'shapely/s':>10} {'ratio':>6} {'mism':>5}"
+    )
+    for name, vertices, make in setup_cases(sizes, seed):
+        ws = make()
+        t0 = time.perf_counter()
+        checker = CollisionChecker(ws, footprint, (0, 1, 2))
+        elapsed = time.perf_counter() - t0
+        ws = make()
+        tracemalloc.start()
+        CollisionChecker(ws, footprint, (0, 1, 2))
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        states = np.column_stack(
+            [rng.uniform(0.0, 100.0, size=(n, 2)), rng.uniform(-np.pi, np.pi, size=n)]
+        )
+        fast_rate, fast = checks_per_second(checker.is_free, states, 2)
+        ref_rate, ref = checks_per_second(checker.is_free_reference, states, 1)
+        pieces = getattr(checker._scene, "m", 0)
+        print(
+            f"{name:28} {vertices:9d} {pieces:7d} {elapsed:9.3f} {peak / 2**20:8.1f} "
+            f"{peak / vertices:8.0f} {fast_rate:10,.0f} {ref_rate:10,.0f} "
+            f"{fast_rate / ref_rate:6.2f} {int((fast != ref).sum()):5d}",
+            flush=True,
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=200_000, help="number of random states")
     parser.add_argument("--seed", type=int, default=0, help="seed of the scene and states")
     parser.add_argument("--repeats", type=int, default=3, help="timing repeats (best kept)")
+    parser.add_argument("--setup", action="store_true", help="measure set-up on big polygons")
+    parser.add_argument(
+        "--sizes", default="1500,5000,20000", help="polygon vertex counts for --setup"
+    )
     args = parser.parse_args()
+    if args.setup:
+        sizes = [int(v) for v in args.sizes.split(",")]
+        bench_setup(sizes, min(args.n, 20_000), args.seed)
+        return
 
     rng = np.random.default_rng(args.seed)
     obstacles = random_obstacles(rng, 20)

@@ -16,9 +16,10 @@ from wf_mujoco.geometry.footprints import (
 )
 from wf_mujoco.geometry.goal import GoalRegion
 from wf_mujoco.geometry.paths import distance_to_polyline
-from wf_mujoco.geometry.shapes import Box, Disc, Polygon, Workspace
+from wf_mujoco.geometry.shapes import MAX_VERTICES, Box, Disc, Polygon, Workspace
 
 __all__ = [
+    "MAX_VERTICES",
     "Box",
     "CollisionChecker",
     "Disc",

@@ -43,6 +43,12 @@ class Obstacle(ABC):
     def circles(self) -> tuple[tuple[float, float, float], ...]:
         """Exact discs ``(cx, cy, r)`` of the region (empty for polygonal obstacles)."""
 
+    @property
+    def vertex_count(self) -> int:
+        """Vertices the obstacle holds (one per disc): the size counted against the
+        workspace's limit. Subclasses override it when counting is cheaper than the pieces."""
+        return sum(len(p) for p in self.convex_pieces) + len(self.circles)
+
 
 @dataclass(frozen=True, eq=False)
 class FootprintParts:

@@ -21,12 +21,16 @@ from wf_mujoco.angles import wrap_angle
 from wf_mujoco.errors import ConfigError, InvalidStateError
 from wf_mujoco.geometry import _kernels as K
 from wf_mujoco.geometry.base import Footprint, as_states
-from wf_mujoco.geometry.shapes import Workspace
+from wf_mujoco.geometry.shapes import MAX_PIECE_VERTICES, Workspace, split_convex
 
 __all__ = ["CollisionChecker", "TrajectoryCheck"]
 
 # Broad-phase entries (state × footprint part × obstacle piece) per vectorised batch.
 _PAIR_BUDGET = 2**21
+
+# Pieces are grouped by vertex count and padded only to their group's largest: boxes and
+# triangles do not pay for the 16-gons that cut up a fine circle.
+_GROUP_VERTICES = (4, MAX_PIECE_VERTICES)
 
 
 @dataclass(frozen=True)
@@ -49,19 +53,14 @@ class TrajectoryCheck:
     checks: int
 
 
-class _Scene:
-    """Obstacles compiled for the fast path: convex pieces padded to ``Vm`` vertices, as
-    vertex-first ``(Vm, M)`` arrays, and exact discs ``(K,)``."""
+class _Pieces:
+    """Convex pieces ``[start, stop)`` of the scene, padded to ``Vm`` vertices (the
+    group's largest), as vertex-first ``(Vm, M)`` arrays."""
 
-    def __init__(self, workspace: Workspace) -> None:
-        b = workspace.bounds
-        self.bmin = np.array(b[:2])
-        self.bmax = np.array(b[2:])
-        pieces = [p for o in workspace.obstacles for p in o.convex_pieces]
-        circles = [c for o in workspace.obstacles for c in o.circles]
-        self.m, self.k = len(pieces), len(circles)
-        vmax = max((len(p) for p in pieces), default=3)
-        pv = np.empty((vmax, self.m, 2))
+    def __init__(self, pieces: list[np.ndarray], start: int) -> None:
+        self.start, self.stop = start, start + len(pieces)
+        vmax = max(len(p) for p in pieces)
+        pv = np.empty((vmax, len(pieces), 2))
         for i, p in enumerate(pieces):
             pv[: len(p), i] = p
             pv[len(p) :, i] = p[-1]
@@ -75,15 +74,17 @@ class _Scene:
         nx[pad] = np.broadcast_to(nx[:1], nx.shape)[pad]
         ny[pad] = np.broadcast_to(ny[:1], ny.shape)[pad]
         self.nx, self.ny = nx, ny
-        proj = K.project(self.x, self.y, nx, ny)  # (Vm, Vm, M)
-        self.plo, self.phi = proj.min(axis=0), proj.max(axis=0)
-        cr = np.asarray(circles, dtype=float).reshape(self.k, 3)
-        self.dc, self.dr = cr[:, :2].copy(), cr[:, 2].copy()
-        self.lo = np.concatenate([pv.min(axis=0), self.dc - self.dr[:, None]])  # (M + K, 2)
-        self.hi = np.concatenate([pv.max(axis=0), self.dc + self.dr[:, None]])
+        # Self-projections one vertex at a time: a (Vm, M) temporary, never (Vm, Vm, M).
+        self.plo, self.phi = np.full_like(nx, np.inf), np.full_like(nx, -np.inf)
+        for j in range(vmax):
+            proj = self.x[j] * nx + self.y[j] * ny
+            np.minimum(self.plo, proj, out=self.plo)
+            np.maximum(self.phi, proj, out=self.phi)
+        self.lo, self.hi = pv.min(axis=0), pv.max(axis=0)
 
     def piece(self, o: np.ndarray) -> tuple:
-        """Vertices, normals and self-projections of pieces ``o`` ``(Q,)``, each ``(Vm, Q)``."""
+        """Vertices, normals and self-projections of pieces ``o`` ``(Q,)`` (indices into
+        the group), each ``(Vm, Q)``."""
         # np.take keeps the result C-ordered; fancy indexing x[:, o] would not.
         return tuple(
             np.take(a, o, axis=1) for a in (self.x, self.y, self.nx, self.ny, self.plo, self.phi)
@@ -91,6 +92,38 @@ class _Scene:
 
     def piece_edges(self, o: np.ndarray) -> tuple:
         return tuple(np.take(e, o, axis=1) for e in self.edges)
+
+
+class _Scene:
+    """Obstacles compiled for the fast path: convex pieces of at most
+    ``MAX_PIECE_VERTICES`` vertices in groups by size (:class:`_Pieces`), and exact discs
+    ``(K,)``. Memory and time are linear in the obstacles' vertices."""
+
+    def __init__(self, workspace: Workspace) -> None:
+        b = workspace.bounds
+        self.bmin = np.array(b[:2])
+        self.bmax = np.array(b[2:])
+        pieces = [
+            q
+            for o in workspace.obstacles
+            for p in o.convex_pieces
+            for q in (split_convex(p) if len(p) > MAX_PIECE_VERTICES else (p,))
+        ]
+        circles = [c for o in workspace.obstacles for c in o.circles]
+        self.m, self.k = len(pieces), len(circles)
+        self.groups: list[_Pieces] = []
+        lower, start = 0, 0
+        for upper in _GROUP_VERTICES:
+            group = [p for p in pieces if lower < len(p) <= upper]
+            if group:
+                self.groups.append(_Pieces(group, start))
+                start += len(group)
+            lower = upper
+        cr = np.asarray(circles, dtype=float).reshape(self.k, 3)
+        self.dc, self.dr = cr[:, :2].copy(), cr[:, 2].copy()
+        # (M + K, 2) boxes: the pieces in group order, then the discs.
+        self.lo = np.concatenate([*(g.lo for g in self.groups), self.dc - self.dr[:, None]])
+        self.hi = np.concatenate([*(g.hi for g in self.groups), self.dc + self.dr[:, None]])
 
 
 class _Batch:
@@ -238,8 +271,8 @@ class CollisionChecker:
         keep = free[s]
         s, f, o = s[keep], f[keep], o[keep]
         hit = np.zeros(len(s), dtype=bool)
-        for sel, kind in self._split(f, o):
-            hit[sel] = self._narrow(kind, batch, s[sel], f[sel], o[sel], signed=False)
+        for sel, kind, group in self._split(f, o):
+            hit[sel] = self._narrow(kind, group, batch, s[sel], f[sel], o[sel], signed=False)
         free[s[hit]] = False
         return free
 
@@ -268,29 +301,48 @@ class CollisionChecker:
 
     def _signed(self, batch: _Batch, s: np.ndarray, f: np.ndarray, o: np.ndarray) -> np.ndarray:
         sd = np.empty(len(s))
-        for sel, kind in self._split(f, o):
-            sd[sel] = self._narrow(kind, batch, s[sel], f[sel], o[sel], signed=True)
+        for sel, kind, group in self._split(f, o):
+            sd[sel] = self._narrow(kind, group, batch, s[sel], f[sel], o[sel], signed=True)
         return sd
 
     def _split(self, f: np.ndarray, o: np.ndarray):
-        """Masks of the pair kinds: polygon part × piece, × disc; disc part × piece, × disc."""
-        fp, op = f < self.footprint.polygon_count, o < self._scene.m
-        for sel, kind in ((fp & op, "pp"), (fp & ~op, "pk"), (~fp & op, "dp"), (~fp & ~op, "dk")):
+        """Masks of the pair kinds: polygon part × piece (per group), × disc; disc part ×
+        piece (per group), × disc."""
+        sc = self._scene
+        fp, od = f < self.footprint.polygon_count, o >= sc.m
+        for g in sc.groups:
+            og = ~od if len(sc.groups) == 1 else (o >= g.start) & (o < g.stop)
+            for sel, kind in ((fp & og, "pp"), (~fp & og, "dp")):
+                if sel.any():
+                    yield sel, kind, g
+        for sel, kind in ((fp & od, "pk"), (~fp & od, "dk")):
             if sel.any():
-                yield sel, kind
+                yield sel, kind, None
 
     def _narrow(
-        self, kind: str, batch: _Batch, s: np.ndarray, f: np.ndarray, o: np.ndarray, *, signed: bool
+        self,
+        kind: str,
+        group: _Pieces | None,
+        batch: _Batch,
+        s: np.ndarray,
+        f: np.ndarray,
+        o: np.ndarray,
+        *,
+        signed: bool,
     ) -> np.ndarray:
         sc = self._scene
+        if group is not None:
+            o = o - group.start
         if kind == "pp":
-            a, b = batch.polygon(s, f), sc.piece(o)
-            return K.sat_signed_distance(a, b, sc.piece_edges(o)) if signed else K.sat_collide(a, b)
+            a, b = batch.polygon(s, f), group.piece(o)
+            if signed:
+                return K.sat_signed_distance(a, b, group.piece_edges(o))
+            return K.sat_collide(a, b)
         fn = K.circle_polygon_signed_distance if signed else K.circle_polygon_collide
         if kind == "dp":
             c, r = batch.disc(s, f)
-            x, y = np.take(sc.x, o, axis=1), np.take(sc.y, o, axis=1)
-            return fn(c[:, 0], c[:, 1], r, x, y, sc.piece_edges(o))
+            x, y = np.take(group.x, o, axis=1), np.take(group.y, o, axis=1)
+            return fn(c[:, 0], c[:, 1], r, x, y, group.piece_edges(o))
         if kind == "pk":
             x, y = batch.polygon(s, f)[:2]
             c, r = sc.dc[o - sc.m], sc.dr[o - sc.m]

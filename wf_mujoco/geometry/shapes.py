@@ -4,6 +4,11 @@ Obstacles are closed sets: a robot that touches one is in collision. Coordinates
 metres, angles in radians. A :class:`Polygon` is decomposed once into convex pieces
 (constrained Delaunay triangulation, then Hertel–Mehlhorn merging) for the fast
 collision checker; discs stay exact circles there.
+
+Sizes are bounded so that set-up costs stay linear: a workspace holds at most
+:data:`MAX_VERTICES` obstacle vertices, and the merging of a non-convex polygon stops at
+pieces of :data:`MAX_PIECE_VERTICES` vertices (:func:`split_convex` cuts larger convex
+pieces to that size for the collision checker).
 """
 
 from __future__ import annotations
@@ -17,10 +22,23 @@ import shapely
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.geometry.base import Obstacle, as_point, as_positive
 
-__all__ = ["Box", "Disc", "Polygon", "Workspace"]
+__all__ = ["MAX_PIECE_VERTICES", "MAX_VERTICES", "Box", "Disc", "Polygon", "Workspace"]
 
 # Segments per quarter circle when a disc is drawn as a polygon (128 in all).
 _DRAW_QUAD_SEGS = 32
+
+MAX_VERTICES = 200_000
+"""Most obstacle vertices (polygon and box corners, one per disc) a workspace may hold."""
+
+MAX_PIECE_VERTICES = 16
+"""Most vertices of a convex piece the collision checker compiles (larger ones are cut)."""
+
+
+def _too_many(count: int, what: str) -> str:
+    return (
+        f"{what} {count:,} vertices, more than the limit of {MAX_VERTICES:,} (one per disc); "
+        "simplify the polygons (e.g. shapely's simplify) or use fewer obstacles"
+    )
 
 
 def _signed_area(v: np.ndarray) -> float:
@@ -39,25 +57,56 @@ def _is_convex_ccw(v: np.ndarray) -> bool:
     return bool((_turns(v) >= 0.0).all())
 
 
-def _convex_decomposition(v: np.ndarray) -> tuple[np.ndarray, ...]:
+def split_convex(v: np.ndarray, max_vertices: int = MAX_PIECE_VERTICES) -> tuple[np.ndarray, ...]:
+    """Convex CCW pieces of at most ``max_vertices`` (≥ 4) vertices tiling a convex CCW ring.
+
+    Chords between every ``(max_vertices − 1)``-th vertex cut off caps of ``max_vertices``
+    consecutive vertices; the ring of the chords' ends (the core) is cut the same way,
+    until it is small enough. Time and output are linear in ``V``.
+    """
+    out = []
+    step = max_vertices - 1
+    while len(v) > max_vertices:
+        ends = np.arange(0, len(v), step)
+        for s in ends:
+            cap = v[s : s + step + 1] if s + step < len(v) else np.concatenate([v[s:], v[:1]])
+            if len(cap) >= 3:
+                out.append(cap)
+        v = v[ends]
+    if len(v) >= 3:
+        out.append(v)
+    return tuple(out)
+
+
+def _ring_is_convex(ring: list[tuple[float, float]]) -> bool:
+    """:func:`_is_convex_ccw` of a short ring in plain floats (numpy costs more per call)."""
+    rings = (ring[-2:] + ring[:-2], ring[-1:] + ring[:-1], ring)
+    for (ax, ay), (bx, by), (cx, cy) in zip(*rings, strict=True):
+        if (bx - ax) * (cy - by) - (by - ay) * (cx - bx) < 0.0:
+            return False
+    return True
+
+
+def _convex_decomposition(
+    v: np.ndarray, max_vertices: int = MAX_PIECE_VERTICES
+) -> tuple[np.ndarray, ...]:
     """Convex pieces (CCW) of a simple CCW polygon ``(V, 2)``.
 
     Triangulates (constrained Delaunay, no new vertices), then deletes every diagonal
     whose removal keeps the merged piece convex (Hertel–Mehlhorn: at most 4× the
-    minimal number of pieces).
+    minimal number of pieces) and no larger than ``max_vertices``. That cap keeps each
+    merge O(1), so the whole is O(V log V); it binds only for polygons of more vertices.
     """
     if _is_convex_ccw(v):
         return (v.copy(),)
     tris = shapely.get_parts(shapely.constrained_delaunay_triangles(shapely.Polygon(v)))
-    pieces: dict[int, list[tuple[float, float]]] = {}
-    for t in tris:
-        c = shapely.get_coordinates(t.exterior)[:-1]
-        area = _signed_area(c)
-        if area == 0.0:
-            continue
-        if area < 0.0:
-            c = c[::-1]
-        pieces[len(pieces)] = [(float(x), float(y)) for x, y in c]
+    corners = shapely.get_coordinates(shapely.get_exterior_ring(tris)).reshape(-1, 4, 2)[:, :3]
+    x, y = corners[..., 0], corners[..., 1]
+    area = (x * np.roll(y, -1, axis=1)).sum(axis=1) - (np.roll(x, -1, axis=1) * y).sum(axis=1)
+    corners = np.where((area < 0.0)[:, None, None], corners[:, ::-1], corners)[area != 0.0]
+    pieces: dict[int, list[tuple[float, float]]] = dict(
+        enumerate([list(map(tuple, c)) for c in corners.tolist()])
+    )
     owner: dict[tuple[tuple[float, float], tuple[float, float]], int] = {}
     for pid, ring in pieces.items():
         for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
@@ -72,11 +121,13 @@ def _convex_decomposition(v: np.ndarray) -> tuple[np.ndarray, ...]:
         if pid is None or qid is None or pid == qid:
             continue
         p, q = pieces[pid], pieces[qid]
+        if len(p) + len(q) - 2 > max_vertices:
+            continue
         i, j = p.index(a), q.index(b)
         p_rot = p[i + 1 :] + p[: i + 1]  # b ... a
         q_rot = q[j + 1 :] + q[: j + 1]  # a ... b
         merged = p_rot + q_rot[1:-1]
-        if not _is_convex_ccw(np.asarray(merged)):
+        if not _ring_is_convex(merged):
             continue
         del owner[(a, b)], owner[(b, a)]
         for e in zip(q, q[1:] + q[:1], strict=True):
@@ -108,6 +159,8 @@ class Polygon(Obstacle):
                 f"Polygon.vertices must be a (V, 2) list of finite (x, y) pairs; got "
                 f"{self.vertices!r:.80}"
             )
+        if len(v) > MAX_VERTICES:
+            raise ConfigError(_too_many(len(v), "Polygon.vertices holds"))
         if len(v) > 1 and (v[0] == v[-1]).all():
             v = v[:-1]  # a closed ring repeats its first vertex
         keep = np.any(v != np.roll(v, 1, axis=0), axis=1)
@@ -149,6 +202,10 @@ class Polygon(Obstacle):
     @property
     def circles(self) -> tuple[tuple[float, float, float], ...]:
         return ()
+
+    @property
+    def vertex_count(self) -> int:
+        return len(self.vertices)
 
 
 @dataclass(frozen=True)
@@ -212,6 +269,10 @@ class Box(Obstacle):
     def circles(self) -> tuple[tuple[float, float, float], ...]:
         return ()
 
+    @property
+    def vertex_count(self) -> int:
+        return 4
+
 
 @dataclass(frozen=True)
 class Disc(Obstacle):
@@ -246,6 +307,10 @@ class Disc(Obstacle):
     @property
     def circles(self) -> tuple[tuple[float, float, float], ...]:
         return ((self.center[0], self.center[1], self.radius),)
+
+    @property
+    def vertex_count(self) -> int:
+        return 1
 
 
 @dataclass(frozen=True)
@@ -284,6 +349,9 @@ class Workspace:
                     f"Workspace.obstacles[{i}] lies wholly outside the bounds {tuple(b)}; "
                     "move it inside or drop it"
                 )
+        total = sum(ob.vertex_count for ob in obstacles)
+        if total > MAX_VERTICES:
+            raise ConfigError(_too_many(total, f"Workspace.obstacles ({len(obstacles)}) hold"))
         object.__setattr__(self, "obstacles", obstacles)
 
     @cached_property

@@ -175,11 +175,14 @@ class Rollout:
 
     @classmethod
     def load(cls, path: str | Path) -> Rollout:
-        """Read a rollout written by :meth:`save`."""
-        with np.load(path) as z:
-            meta = json.loads(str(z["meta"]))
-            arrays = {k: z[k] for k in ("times", "states", "estimates", "observations", "actions")}
-        return cls(**arrays, **meta)
+        """Read a rollout written by :meth:`save`, checked: its arrays agree in length
+        (times ``(T + 1,)``, states, estimates and observations ``(T + 1, ·)``, actions
+        ``(T, m)``), times are finite and non-decreasing, actions finite, states finite
+        unless the rollout diverged, and the status is known. Raises FileFormatError (one
+        line naming the file and the field) otherwise."""
+        from wf_mujoco.sim.rollout_file import read_rollout_file
+
+        return cls(**read_rollout_file(path))
 
 
 def violations(u: np.ndarray, system) -> np.ndarray:
