@@ -7,9 +7,11 @@ import pytest
 
 from wf_mujoco import scenarios
 from wf_mujoco.assembly import make_plan
+from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback import OpenLoop, Plan, rest_action
 from wf_mujoco.geometry import GoalRegion
 from wf_mujoco.sensing.base import PerfectState
+from wf_mujoco.sim import executor
 from wf_mujoco.sim.executor import Rollout, execute
 from wf_mujoco.sim.model_world import ModelWorld
 
@@ -104,3 +106,91 @@ def test_rollout_saves_and_loads(tmp_path):
     assert np.isnan(back.info["nees"])  # the perfect-state filter keeps no covariance
     # The double integrator under u = 0.5 for 0.25 s then rest: v = 0.125 m/s after.
     np.testing.assert_allclose(back.states[-1, 2:], [0.125, 0.125], atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- ranges
+
+
+@pytest.mark.parametrize(
+    ("horizon", "match"),
+    [
+        (float("nan"), "finite"),
+        (float("inf"), "finite"),
+        (0.0, "outside"),
+        (-1.0, "outside"),
+        (1e9, r"outside \(0, 86400\]"),
+        (0.01, "longer than the horizon"),
+        (86_400.0, "more than 1000000"),  # 1,728,000 periods of 0.05 s
+    ],
+)
+def test_a_horizon_out_of_range_is_an_error_before_anything_runs(horizon, match):
+    sc = scenarios.load("open-field")
+    world = ModelWorld(sc)
+    with pytest.raises(ConfigError, match=match):
+        execute(world, Constant([1.0, 0.0]), PerfectState(), horizon=horizon)
+
+
+def test_a_rollout_never_runs_past_its_horizon():
+    sc = scenarios.load("open-field")
+    r = execute(ModelWorld(sc), Constant([0.1, 0.0]), PerfectState(), horizon=0.12)
+    assert r.status == "timeout" and r.steps == 2 and r.times[-1] <= 0.12
+    r = execute(ModelWorld(sc), Constant([0.1, 0.0]), PerfectState(), horizon=0.05)
+    assert r.steps == 1 and r.times[-1] == pytest.approx(0.05)
+
+
+def test_trajectory_arrays_grow_in_chunks_and_give_the_same_rollout(monkeypatch):
+    """Memory follows the periods run: a long horizon allocates one chunk at first."""
+    sc = scenarios.load("open-field")
+    whole = execute(ModelWorld(sc), Constant([0.2, 0.1]), PerfectState(), horizon=4.0)
+    sizes = []
+    grow = executor._Trajectories.grow
+
+    def counting(self):
+        sizes.append(self.capacity)
+        return grow(self)
+
+    monkeypatch.setattr(executor, "CHUNK", 7)
+    monkeypatch.setattr(executor._Trajectories, "grow", counting)
+    chunked = execute(ModelWorld(sc), Constant([0.2, 0.1]), PerfectState(), horizon=4.0)
+    assert sizes == [7, 14, 28, 56]  # 80 periods: 7 → 14 → 28 → 56 → 80
+    assert (chunked.status, chunked.steps) == (whole.status, whole.steps) == ("timeout", 80)
+    for name in ("times", "states", "estimates", "observations", "actions"):
+        np.testing.assert_array_equal(getattr(chunked, name), getattr(whole, name))
+
+
+def test_a_long_horizon_allocates_a_chunk_not_the_horizon(monkeypatch):
+    sc = scenarios.load("open-field")
+    made = []
+    init = executor._Trajectories.__init__
+
+    def record(self, *args):
+        init(self, *args)
+        made.append((self.steps, self.capacity))
+
+    monkeypatch.setattr(executor._Trajectories, "__init__", record)
+    r = execute(ModelWorld(sc), Constant([-1.0, 0.0]), PerfectState(), horizon=50_000.0)
+    assert r.status == "collision"
+    assert made == [(1_000_000, executor.CHUNK)]
+
+
+def test_the_wall_time_limit_stops_with_a_status_and_a_reason():
+    sc = scenarios.load("open-field")
+    r = execute(ModelWorld(sc), Constant([0.1, 0.0]), PerfectState(), wall_limit=0.0)
+    assert (r.status, r.steps) == ("time-limit", 0)
+    assert r.reason == "stopped at the wall-time limit of 0 s"
+    with executor.wall_time_limit(0.0):
+        r = execute(ModelWorld(sc), Constant([0.1, 0.0]), PerfectState(), horizon=50_000.0)
+        assert (r.status, r.steps) == ("time-limit", 0)
+    # outside the block: no limit again (a short horizon ends on its own)
+    r = execute(ModelWorld(sc), Constant([0.1, 0.0]), PerfectState(), horizon=0.1)
+    assert r.status == "timeout"
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -1.0, "60", True])
+def test_a_bad_wall_limit_is_an_error(bad):
+    sc = scenarios.load("open-field")
+    with pytest.raises(ConfigError, match="finite number of seconds"):
+        execute(ModelWorld(sc), Constant([0.1, 0.0]), PerfectState(), wall_limit=bad)
+    with pytest.raises(ConfigError, match="finite number of seconds"):
+        with executor.wall_time_limit(bad):
+            pass

@@ -29,7 +29,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from wf_mujoco.sim.executor import Rollout, _closed_loop, execute
+from wf_mujoco.sim.executor import Rollout, _closed_loop, default_wall_limit, execute
 from wf_mujoco.sim.mismatch import (
     MismatchSample,
     MismatchSpec,
@@ -221,8 +221,9 @@ def execute_batch(
     """Run ``plan`` with ``filt`` in every world; one Rollout per world, as :func:`execute`.
 
     The plan and the filter see all B worlds each period (finished worlds keep their
-    last values and are no longer stepped). ``wall_limit`` [s of wall time] stops the
-    worlds still running with status ``time-limit``. ``choose`` picks among the plan's
+    last values and are no longer stepped). ``wall_limit`` [s of wall time, default an
+    enclosing :func:`~wf_mujoco.sim.executor.wall_time_limit`'s] stops the worlds still
+    running with status ``time-limit``. ``choose`` picks among the plan's
     progress actions, as in :func:`execute`.
 
     An exception isolates the world that raised it: a batched call of the plan or the
@@ -234,6 +235,7 @@ def execute_batch(
     their rollouts; ``KeyboardInterrupt`` propagates. ``isolate=False`` keeps the
     batch's outcome instead (every world of the failing call ``diverged``).
     """
+    wall_limit = default_wall_limit(wall_limit)
     deadline = None if wall_limit is None else time.perf_counter() + wall_limit
     rollouts, shared = _closed_loop(
         worlds,

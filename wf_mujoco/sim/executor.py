@@ -37,17 +37,55 @@ through) end worlds, not the executor:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
+from wf_mujoco.errors import ConfigError
+from wf_mujoco.scenarios.loader import check_horizon
+
 STATUSES = ("goal", "collision", "timeout", "diverged", "time-limit")
+CHUNK = 1024
+"""Control periods the trajectory arrays hold at first; they double as a rollout runs
+on, so memory follows the periods run, not the horizon."""
+
+_WALL_LIMIT: ContextVar[float | None] = ContextVar("wall_limit", default=None)
+
+
+def check_wall_limit(seconds: object, *, name: str = "wall_limit") -> float | None:
+    """``seconds`` as a float (finite, ≥ 0), None for no limit; else a one-line ConfigError."""
+    if seconds is None:
+        return None
+    ok = isinstance(seconds, int | float) and not isinstance(seconds, bool)
+    if not ok or not math.isfinite(seconds) or seconds < 0:
+        raise ConfigError(f"{name} must be a finite number of seconds ≥ 0, got {seconds!r}")
+    return float(seconds)
+
+
+@contextlib.contextmanager
+def wall_time_limit(seconds: float | None) -> Iterator[None]:
+    """Within the block, :func:`execute` and :func:`~wf_mujoco.sim.batch.execute_batch`
+    calls given no ``wall_limit`` of their own stop at ``seconds`` of wall time (status
+    ``time-limit``), each call counted from its start. For callers that build rollouts
+    through layers that do not pass a limit on (``wf-mujoco rollout --time-limit``)."""
+    token = _WALL_LIMIT.set(check_wall_limit(seconds))
+    try:
+        yield
+    finally:
+        _WALL_LIMIT.reset(token)
+
+
+def default_wall_limit(wall_limit: float | None) -> float | None:
+    """``wall_limit`` if given (checked), else the one of an enclosing :func:`wall_time_limit`."""
+    return _WALL_LIMIT.get() if wall_limit is None else check_wall_limit(wall_limit)
 
 
 class World(Protocol):
@@ -207,6 +245,35 @@ def nees(system, x_true: np.ndarray, estimate: np.ndarray, cov: np.ndarray) -> n
     return np.einsum("bi,bi->b", e, np.linalg.solve(cov, e[..., None])[..., 0])
 
 
+class _Trajectories:
+    """The loop's arrays for B worlds, NaN where not written, grown as the periods run.
+
+    ``arrays``: times ``(B, K + 1)``, states and estimates ``(B, K + 1, n)``,
+    observations ``(B, K + 1, p)``, actions ``(B, K, m)`` for ``K = capacity`` periods:
+    :data:`CHUNK` at first (at most ``steps``), doubled by :meth:`grow` up to ``steps``.
+    """
+
+    def __init__(self, B: int, n: int, m: int, p: int, steps: int):
+        self.steps = steps
+        self.capacity = min(steps, CHUNK)
+        self.arrays = tuple(
+            np.full((B, self.capacity + extra, d), np.nan)
+            for extra, d in ((1, 1), (1, n), (1, n), (1, p), (0, m))
+        )
+        self.arrays = (self.arrays[0][..., 0], *self.arrays[1:])
+
+    def grow(self) -> tuple[np.ndarray, ...]:
+        """The arrays with room for twice the periods (at most ``steps``), values kept."""
+        capacity = min(self.steps, 2 * self.capacity)
+        grown = []
+        for a in self.arrays:
+            b = np.full((a.shape[0], a.shape[1] + capacity - self.capacity, *a.shape[2:]), np.nan)
+            b[:, : a.shape[1]] = a
+            grown.append(b)
+        self.capacity, self.arrays = capacity, tuple(grown)
+        return self.arrays
+
+
 class _Diagnostics:
     """Per-world counts the metrics need: clipped actions and the running NEES."""
 
@@ -322,11 +389,18 @@ def execute(
         info: metadata recorded with the rollout.
         choose: a :class:`~wf_mujoco.feedback.base.ProgressChoice`: pick among the plan's
             progress actions (Section III-C) instead of taking its single action.
-        wall_limit: [s of wall time]: stop with status ``time-limit`` once exceeded.
+        wall_limit: [s of wall time, finite, ≥ 0]: stop with status ``time-limit`` once
+            exceeded (checked before each control period); default that of an enclosing
+            :func:`wall_time_limit`, else none.
 
     Returns:
         The Rollout; an exception of the world, filter or plan ends it as ``diverged``
         with a reason naming what raised (see the module's docstring).
+
+    Raises:
+        ConfigError: ``horizon`` is not a finite number in [control_period, a day] of at
+            most 1,000,000 periods (:func:`~wf_mujoco.scenarios.loader.check_horizon`), or
+            ``wall_limit`` is not a finite number ≥ 0; raised before anything runs.
     """
     return _closed_loop(
         _OneWorld(world),
@@ -358,16 +432,16 @@ def _closed_loop(
     values and are no longer stepped). Exceptions end worlds as the module's docstring
     says.
     """
-    deadline = None if wall_limit is None else time.perf_counter() + wall_limit
+    wall_limit = default_wall_limit(wall_limit)
     scenario = worlds.scenario
     system = scenario.system
     horizon = horizon if horizon is not None else scenario.true_world.horizon
-    steps = max(1, math.ceil(horizon / worlds.control_period - 1e-9))
+    steps = check_horizon(horizon, worlds.control_period)
+    deadline = None if wall_limit is None else time.perf_counter() + wall_limit
     B, n, m = worlds.nsim, system.state_dim, system.action_dim
     p = len(worlds.observation_names)
-    times = np.full((B, steps + 1), np.nan)
-    states, estimates = np.full((B, steps + 1, n), np.nan), np.full((B, steps + 1, n), np.nan)
-    obs, actions = np.full((B, steps + 1, p), np.nan), np.full((B, steps, m), np.nan)
+    traj = _Trajectories(B, n, m, p, steps)
+    times, states, estimates, obs, actions = traj.arrays
     end: list[tuple[int, str, str] | None] = [None] * B
     diag = _Diagnostics(B)
     shared = np.ones(B, dtype=int)  # how many worlds ended with each world's exception
@@ -412,6 +486,8 @@ def _closed_loop(
         active = running()
         if not active.any():
             break
+        if k == traj.capacity:
+            times, states, estimates, obs, actions = traj.grow()
         if deadline is not None and time.perf_counter() > deadline:
             stop(active, k, "time-limit", f"stopped at the wall-time limit of {wall_limit:g} s")
             break
