@@ -28,9 +28,12 @@ __all__ = ["CollisionChecker", "TrajectoryCheck"]
 # Broad-phase entries (state × footprint part × obstacle piece) per vectorised batch.
 _PAIR_BUDGET = 2**21
 
-# Pieces are grouped by vertex count and padded only to their group's largest: boxes and
-# triangles do not pay for the 16-gons that cut up a fine circle.
+# Pieces are grouped by vertex count and padded only to their group's largest, so that
+# boxes and triangles do not pay for the 16-gons that cut up a fine circle; grouping
+# costs numpy calls per batch, so it is used only when padding would more than double
+# the vertices.
 _GROUP_VERTICES = (4, MAX_PIECE_VERTICES)
+_PAD_WASTE = 2.0
 
 
 @dataclass(frozen=True)
@@ -112,8 +115,10 @@ class _Scene:
         circles = [c for o in workspace.obstacles for c in o.circles]
         self.m, self.k = len(pieces), len(circles)
         self.groups: list[_Pieces] = []
+        sizes = [len(p) for p in pieces]
+        single = max(sizes, default=0) * len(sizes) <= _PAD_WASTE * sum(sizes)
         lower, start = 0, 0
-        for upper in _GROUP_VERTICES:
+        for upper in _GROUP_VERTICES[-1:] if single else _GROUP_VERTICES:
             group = [p for p in pieces if lower < len(p) <= upper]
             if group:
                 self.groups.append(_Pieces(group, start))
@@ -174,8 +179,10 @@ class CollisionChecker:
             broad phase holds at most about 2²¹ (state, part, obstacle piece) entries.
 
     Touching an obstacle or the workspace boundary counts as collision. The fast path
-    (:meth:`is_free`, :meth:`clearance`) is numpy: convex obstacle pieces and exact discs,
-    an AABB broad phase, then the separating axis theorem and exact circle tests.
+    (:meth:`is_free`, :meth:`clearance`) is numpy: convex obstacle pieces (of at most 16
+    vertices; larger ones are cut) and exact discs, an AABB broad phase, then the
+    separating axis theorem and exact circle tests. Set-up time and memory are linear in
+    the obstacles' vertices, which a :class:`Workspace` bounds by ``MAX_VERTICES``.
     :attr:`collision_checks` counts the states checked by the fast path.
     """
 
@@ -240,8 +247,9 @@ class CollisionChecker:
         or to the workspace boundary. ``≤ 0``: in collision (0 = touching), minus a
         penetration depth: the largest over obstacle pieces of the exact minimal
         translation distance between a footprint part and a convex piece (for a
-        non-convex obstacle, the max over its convex pieces: a lower bound on the true
-        depth), or the largest distance by which a part pokes out of the bounds.
+        non-convex obstacle, or a convex one of more than 16 vertices, which is cut into
+        pieces of at most 16, the max over its pieces: a lower bound on the true depth),
+        or the largest distance by which a part pokes out of the bounds.
         """
         x = as_states(states, self._min_dim)
         flat = x.reshape(-1, x.shape[-1])
