@@ -21,7 +21,6 @@ import json
 import math
 import os
 import sys
-from pathlib import Path
 
 import numpy as np
 
@@ -85,7 +84,19 @@ def _parser() -> argparse.ArgumentParser:
             help="a mismatch, e.g. mass_scale=1.2 or friction_scale=uniform:0.3 (repeatable)",
         )
         p.add_argument("--seed", type=seed_argument, default=0, help=SEED_HELP)
-        p.add_argument("--horizon", type=float, help="seconds (default: the scenario's)")
+        p.add_argument(
+            "--horizon",
+            type=horizon_argument,
+            help="seconds, at least one control period and at most a day (default: the scenario's)",
+        )
+        p.add_argument(
+            "--time-limit",
+            type=time_limit_argument,
+            default=ROLLOUT_TIME_LIMIT,
+            metavar="S",
+            help="stop the rollout with status time-limit after S seconds of wall time, as a "
+            f"suite's time_limit (default: {ROLLOUT_TIME_LIMIT:g})",
+        )
 
     def video_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("--camera", default="track", choices=["track", "top"])
@@ -101,26 +112,30 @@ def _parser() -> argparse.ArgumentParser:
 
     roll = sub.add_parser("rollout", help="one closed-loop rollout in MuJoCo")
     world_options(roll)
-    roll.add_argument(
-        "--video", help="also render it to this .mp4 or .gif (a directory: <scenario>_seed<k>.mp4)"
-    )
-    roll.add_argument(
-        "--save", help="save the rollout record to this .npz (a directory: <scenario>_seed<k>.npz)"
-    )
+    roll.add_argument("--video", help="also render it to this .mp4 or .gif")
+    roll.add_argument("--save", help="save the rollout record to this .npz")
     roll.add_argument("--json", action="store_true", help="print one JSON object")
     video_options(roll)
 
     rend = sub.add_parser("render", help="render a closed-loop rollout to a video")
     world_options(rend)
-    rend.add_argument(
-        "--out", required=True, help="the video file (.mp4 or .gif; a directory: one in it)"
-    )
+    rend.add_argument("--out", required=True, help="the video file (.mp4 or .gif)")
     video_options(rend)
 
     gap = sub.add_parser("gap", help="prediction error of the model f against MuJoCo")
     gap.add_argument("scenario", help="a built-in scenario name or a .toml path")
-    gap.add_argument("--samples", type=int, default=32, help="random (state, action) pairs")
-    gap.add_argument("--horizon", type=int, default=20, help="H, in control periods")
+    gap.add_argument(
+        "--samples",
+        type=count_argument(MAX_GAP_SAMPLES),
+        default=32,
+        help=f"random (state, action) pairs, 1 to {MAX_GAP_SAMPLES}",
+    )
+    gap.add_argument(
+        "--horizon",
+        type=count_argument(MAX_GAP_PERIODS),
+        default=20,
+        help=f"H, in control periods, 1 to {MAX_GAP_PERIODS}",
+    )
     gap.add_argument(
         "--mismatch",
         action="append",
@@ -224,33 +239,29 @@ def _json_value(v):
 def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
     from wf_mujoco import scenarios
     from wf_mujoco.assembly import render_run, run_rollout
+    from wf_mujoco.scenarios.loader import check_horizon
+    from wf_mujoco.sim.executor import wall_time_limit
 
     sc = scenarios.load(args.scenario)
-    # Where the files go is settled before the rollout runs, so a bad path costs nothing.
-    if video:
-        from wf_mujoco.render.video import VIDEO_SUFFIXES
-
-        option = "--out" if args.command == "render" else "--video"
-        video = _output_file(video, option, sc.name, args.seed, VIDEO_SUFFIXES)
-    save = getattr(args, "save", None)
-    if save:
-        save = _output_file(save, "--save", sc.name, args.seed, (".npz",))
     plan_params = parse_params(args.plan_param, "--plan-param")
     plan = args.plan or ("planner" if args.planner else "tracker")
     if args.planner:
         if plan != "planner":
             raise WfError(f"--planner runs the plan 'planner'; drop --plan {plan} or --planner")
         plan_params["planner"] = args.planner
-    run = run_rollout(
-        sc,
-        plan=plan,
-        filter=args.filter,
-        mismatch=args.mismatch,
-        seed=args.seed,
-        horizon=args.horizon,
-        plan_params=plan_params,
-        filter_params=parse_params(args.filter_param, "--filter-param"),
-    )
+    if args.horizon is not None:  # against this scenario's period, before anything is built
+        check_horizon(args.horizon, sc.true_world.control_period, name="--horizon")
+    with wall_time_limit(args.time_limit):
+        run = run_rollout(
+            sc,
+            plan=plan,
+            filter=args.filter,
+            mismatch=args.mismatch,
+            seed=args.seed,
+            horizon=args.horizon,
+            plan_params=plan_params,
+            filter_params=parse_params(args.filter_param, "--filter-param"),
+        )
     r = run.rollout
     metrics = r.metrics(sc) | {"mismatch": r.info["mismatch_values"], "seed": args.seed}
     if video:
@@ -266,8 +277,8 @@ def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
                 progress=not getattr(args, "json", False),
             )
         )
-    if save:
-        metrics["saved"] = str(r.save(save))
+    if getattr(args, "save", None):
+        metrics["saved"] = str(r.save(args.save))
     if getattr(args, "json", False):
         print(json.dumps({k: _json_value(v) for k, v in metrics.items()}))
         return
@@ -278,9 +289,9 @@ def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
     )
     if r.info["mismatch_values"]:
         print(f"  mismatch: {r.info['mismatch_values']}")
-    for key, what in (("video", "the video"), ("saved", "the rollout record")):
+    for key in ("video", "saved"):
         if key in metrics:
-            print(f"wrote {metrics[key]} ({what})")
+            print(f"  {key}: {metrics[key]}")
 
 
 def _render(args: argparse.Namespace) -> None:
@@ -400,11 +411,9 @@ def _suite_report(args: argparse.Namespace) -> None:
                     else "no rollout has finished yet; run `wf-mujoco suite run` on it first"
                 )
             )
-        out = Path(args.out)
-        if out.exists() and not out.is_dir():
-            raise WfError(f"--out {args.out!r} is a file; give a directory for the report")
-        files = report_suite(store, out, videos=not args.no_videos, ompl=args.ompl)
-    print(_wrote(files, out))
+        files = report_suite(store, args.out, videos=not args.no_videos, ompl=args.ompl)
+    for kind, path in files.items():
+        print(f"{kind}: {path}")
 
 
 def _suite_export(args: argparse.Namespace) -> None:
@@ -455,7 +464,7 @@ def _scenarios_show(args: argparse.Namespace) -> None:
             f"{tw.control_period} s ({tw.substeps} steps), horizon {tw.horizon} s"
         )
     if args.out:
-        print(f"wrote {save_figure(scenario_figure(sc), args.out)} (the scenario's figure)")
+        print(f"figure: {save_figure(scenario_figure(sc), args.out)}")
 
 
 def _check_figure_suffix(path: str) -> None:
@@ -473,6 +482,54 @@ def _check_figure_suffix(path: str) -> None:
 
 
 MAX_SEED = 2**63 - 1
+ROLLOUT_TIME_LIMIT = 600.0
+"""``--time-limit``'s default [s of wall time]: a suite's default ``time_limit``."""
+MAX_GAP_SAMPLES = 100_000
+MAX_GAP_PERIODS = 10_000
+
+
+def horizon_argument(text: str) -> float:
+    """An argparse type: a horizon, finite seconds in (0, a day] (the period, later)."""
+    from wf_mujoco.scenarios.loader import MAX_HORIZON
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(value) and 0 < value <= MAX_HORIZON):
+        raise argparse.ArgumentTypeError(
+            f"a horizon is a finite number of seconds in (0, {MAX_HORIZON:g}], got {text}"
+        )
+    return value
+
+
+def time_limit_argument(text: str) -> float:
+    """An argparse type: a wall-time limit, finite seconds ≥ 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds ≥ 0, got {text}")
+    return value
+
+
+def count_argument(maximum: int):
+    """An argparse type: a whole number in [1, maximum]."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if not 1 <= value <= maximum:
+            raise argparse.ArgumentTypeError(f"must be 1 to {maximum}, got {value}")
+        return value
+
+    parse.__name__ = "count"
+    return parse
+
+
 SEED_HELP = f"the world's seed, a whole number 0 to {MAX_SEED} (default: 0)"
 
 
@@ -497,35 +554,6 @@ def positive_float(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
     return value
-
-
-def _output_file(given: str, option: str, name: str, seed: int, suffixes: tuple[str, ...]) -> str:
-    """The file ``option`` writes: ``given`` itself when it ends in one of ``suffixes``,
-    ``given/<name>_seed<seed><suffix>`` when it is a directory (existing, or ending in
-    ``/``); anything else is a one-line error, never a file of another name."""
-    from wf_mujoco.errors import ConfigError
-    from wf_mujoco.paths import inside, safe_name
-
-    path = Path(given)
-    if path.is_dir() or given.endswith(("/", os.sep)):
-        return str(inside(path, f"{safe_name(name)}_seed{seed}{suffixes[0]}"))
-    if path.suffix not in suffixes:
-        raise ConfigError(
-            f"{option} {given!r}: give a file ending in {' or '.join(suffixes)}, or a "
-            f"directory (an existing one, or a name ending in '/') to write "
-            f"<scenario>_seed<k>{suffixes[0]} into"
-        )
-    return given
-
-
-def _wrote(files: dict[str, Path], out: Path) -> str:
-    """One line naming what a report wrote: its summaries, how many figures and videos."""
-    names = [n for n in files if n.startswith("summary.")]
-    figures = sum(n.endswith(".png") for n in files)
-    videos = sum(n.startswith("videos/") for n in files)
-    counts = f"{figures} figure{'s' * (figures != 1)}, {videos} video{'s' * (videos != 1)}"
-    line = f"wrote {', '.join(names)}, {counts} into {out}{os.sep}"
-    return line + (f" and the OMPL log {files['ompl']}" if "ompl" in files else "")
 
 
 def parse_params(items: list[str], option: str) -> dict:
