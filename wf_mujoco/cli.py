@@ -21,6 +21,7 @@ import json
 import math
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -112,14 +113,20 @@ def _parser() -> argparse.ArgumentParser:
 
     roll = sub.add_parser("rollout", help="one closed-loop rollout in MuJoCo")
     world_options(roll)
-    roll.add_argument("--video", help="also render it to this .mp4 or .gif")
-    roll.add_argument("--save", help="save the rollout record to this .npz")
+    roll.add_argument(
+        "--video", help="also render it to this .mp4 or .gif (a directory: <scenario>_seed<k>.mp4)"
+    )
+    roll.add_argument(
+        "--save", help="save the rollout record to this .npz (a directory: <scenario>_seed<k>.npz)"
+    )
     roll.add_argument("--json", action="store_true", help="print one JSON object")
     video_options(roll)
 
     rend = sub.add_parser("render", help="render a closed-loop rollout to a video")
     world_options(rend)
-    rend.add_argument("--out", required=True, help="the video file (.mp4 or .gif)")
+    rend.add_argument(
+        "--out", required=True, help="the video file (.mp4 or .gif; a directory: one in it)"
+    )
     video_options(rend)
 
     gap = sub.add_parser("gap", help="prediction error of the model f against MuJoCo")
@@ -243,6 +250,15 @@ def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
     from wf_mujoco.sim.executor import wall_time_limit
 
     sc = scenarios.load(args.scenario)
+    # Where the files go is settled before the rollout runs, so a bad path costs nothing.
+    if video:
+        from wf_mujoco.render.video import VIDEO_SUFFIXES
+
+        option = "--out" if args.command == "render" else "--video"
+        video = _output_file(video, option, sc.name, args.seed, VIDEO_SUFFIXES)
+    save = getattr(args, "save", None)
+    if save:
+        save = _output_file(save, "--save", sc.name, args.seed, (".npz",))
     plan_params = parse_params(args.plan_param, "--plan-param")
     plan = args.plan or ("planner" if args.planner else "tracker")
     if args.planner:
@@ -277,8 +293,8 @@ def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
                 progress=not getattr(args, "json", False),
             )
         )
-    if getattr(args, "save", None):
-        metrics["saved"] = str(r.save(args.save))
+    if save:
+        metrics["saved"] = str(r.save(save))
     if getattr(args, "json", False):
         print(json.dumps({k: _json_value(v) for k, v in metrics.items()}))
         return
@@ -289,9 +305,9 @@ def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
     )
     if r.info["mismatch_values"]:
         print(f"  mismatch: {r.info['mismatch_values']}")
-    for key in ("video", "saved"):
+    for key, what in (("video", "the video"), ("saved", "the rollout record")):
         if key in metrics:
-            print(f"  {key}: {metrics[key]}")
+            print(f"wrote {metrics[key]} ({what})")
 
 
 def _render(args: argparse.Namespace) -> None:
@@ -411,9 +427,11 @@ def _suite_report(args: argparse.Namespace) -> None:
                     else "no rollout has finished yet; run `wf-mujoco suite run` on it first"
                 )
             )
-        files = report_suite(store, args.out, videos=not args.no_videos, ompl=args.ompl)
-    for kind, path in files.items():
-        print(f"{kind}: {path}")
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise WfError(f"--out {args.out!r} is a file; give a directory for the report")
+        files = report_suite(store, out, videos=not args.no_videos, ompl=args.ompl)
+    print(_wrote(files, out))
 
 
 def _suite_export(args: argparse.Namespace) -> None:
@@ -464,7 +482,7 @@ def _scenarios_show(args: argparse.Namespace) -> None:
             f"{tw.control_period} s ({tw.substeps} steps), horizon {tw.horizon} s"
         )
     if args.out:
-        print(f"figure: {save_figure(scenario_figure(sc), args.out)}")
+        print(f"wrote {save_figure(scenario_figure(sc), args.out)} (the scenario's figure)")
 
 
 def _check_figure_suffix(path: str) -> None:
@@ -554,6 +572,35 @@ def positive_float(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
     return value
+
+
+def _output_file(given: str, option: str, name: str, seed: int, suffixes: tuple[str, ...]) -> str:
+    """The file ``option`` writes: ``given`` itself when it ends in one of ``suffixes``,
+    ``given/<name>_seed<seed><suffix>`` when it is a directory (existing, or ending in
+    ``/``); anything else is a one-line error, never a file of another name."""
+    from wf_mujoco.errors import ConfigError
+    from wf_mujoco.paths import inside, safe_name
+
+    path = Path(given)
+    if path.is_dir() or given.endswith(("/", os.sep)):
+        return str(inside(path, f"{safe_name(name)}_seed{seed}{suffixes[0]}"))
+    if path.suffix not in suffixes:
+        raise ConfigError(
+            f"{option} {given!r}: give a file ending in {' or '.join(suffixes)}, or a "
+            f"directory (an existing one, or a name ending in '/') to write "
+            f"<scenario>_seed<k>{suffixes[0]} into"
+        )
+    return given
+
+
+def _wrote(files: dict[str, Path], out: Path) -> str:
+    """One line naming what a report wrote: its summaries, how many figures and videos."""
+    names = [n for n in files if n.startswith("summary.")]
+    figures = sum(n.endswith(".png") for n in files)
+    videos = sum(n.startswith("videos/") for n in files)
+    counts = f"{figures} figure{'s' * (figures != 1)}, {videos} video{'s' * (videos != 1)}"
+    line = f"wrote {', '.join(names)}, {counts} into {out}{os.sep}"
+    return line + (f" and the OMPL log {files['ompl']}" if "ompl" in files else "")
 
 
 def parse_params(items: list[str], option: str) -> dict:
