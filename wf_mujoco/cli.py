@@ -163,13 +163,27 @@ def _parser() -> argparse.ArgumentParser:
     srun.add_argument("suite", help="a built-in suite name or a .toml path")
     srun.add_argument("--db", required=True, help="the SQLite results file")
     where = srun.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    where.add_argument(
+        "--workers", type=_at_least_one, default=None, help="local processes (default: cores)"
+    )
     where.add_argument("--scheduler", help="address of a Dask scheduler, e.g. tcp://host:8786")
-    where.add_argument("--dask-local", type=int, metavar="N", help="start a local Dask cluster")
+    where.add_argument(
+        "--dask-local",
+        type=_at_least_one,
+        metavar="N",
+        help="start a local Dask cluster of N worker processes (N ≥ 1)",
+    )
+    srun.add_argument(
+        "--dashboard",
+        default="127.0.0.1:8787",
+        metavar="HOST:PORT",
+        help="--dask-local: where its dashboard listens (default 127.0.0.1:8787, this "
+        "machine only; 'off' for none)",
+    )
     srun.add_argument("--no-progress", action="store_true")
     srun.add_argument(
         "--worker-timeout",
-        type=float,
+        type=_positive_seconds,
         default=60.0,
         metavar="S",
         help="Dask: stop after S seconds without a worker (default: 60)",
@@ -348,13 +362,32 @@ def _gap(args: argparse.Namespace) -> None:
 
 
 def _existing_db(path: str):
-    from pathlib import Path
-
+    """The results database at ``path``, read-only: a reading command creates nothing."""
     from wf_mujoco.evaluation.store import ResultStore
 
-    if not Path(path).is_file():
-        raise WfError(f"{path}: no results database here; run `wf-mujoco suite run` first")
-    return ResultStore(path)
+    return ResultStore(path, readonly=True)
+
+
+def _at_least_one(text: str) -> int:
+    """An argparse type: a whole number ≥ 1 (worker counts)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number ≥ 1, got {text!r}")
+    return value
+
+
+def _positive_seconds(text: str) -> float:
+    """An argparse type: a finite number of seconds > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a number of seconds > 0, got {text!r}")
+    return value
 
 
 def _suite_list(args: argparse.Namespace) -> None:
@@ -384,14 +417,13 @@ def _suite_run(args: argparse.Namespace) -> None:
 
     spec = load_suite(args.suite)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
-    if workers < 1:
-        raise WfError("--workers must be at least 1")
     stats = run_suite(
         spec,
         args.db,
         workers=workers,
         scheduler=args.scheduler,
         dask_local=args.dask_local,
+        dashboard=None if args.dashboard == "off" else args.dashboard,
         progress=not args.no_progress,
         worker_timeout=args.worker_timeout,
     )

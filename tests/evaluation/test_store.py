@@ -188,9 +188,27 @@ def test_another_spec_is_refused_with_the_fix(tmp_path, store):
     with pytest.raises(ConfigError) as info:
         store.open_suite("other", "name = 'other'\n", OTHER_HASH, expected_total=3)
     assert str(info.value) == (
-        f"{tmp_path / 'results.db'} holds results of suite 'smoke' (spec {HASH[:12]}); "
-        "a different spec cannot be added: use another --db file or delete it"
+        f"{tmp_path / 'results.db'} holds results of suite 'smoke' (spec {HASH[:12]}), whose "
+        "spec differs in name ('smoke' → 'other'); a different spec cannot be added: use "
+        "another --db file or delete it"
     )
+
+
+def test_a_spec_differing_in_comments_or_layout_only_resumes(tmp_path, store):
+    """Identity is the parsed spec: a file written with the text's own hash (or any other)
+    resumes with a text that parses alike."""
+    store.write([make_row(0)])
+    store.close()
+    with ResultStore(tmp_path / "results.db") as again:
+        again.open_suite(
+            "smoke", "# a comment\nname   = 'smoke'  # same\n", OTHER_HASH, expected_total=4
+        )
+        assert again.status()["total"] == 4 and len(again.rows()) == 1
+        assert again.suite_info()["spec_text"] == "name = 'smoke'\n"  # the first, for the record
+        with pytest.raises(ConfigError, match=r"differs in rollouts \(\(none\) → 3\)"):
+            again.open_suite(
+                "smoke", "name = 'smoke'\nrollouts = 3\n", OTHER_HASH, expected_total=4
+            )
 
 
 def test_resume_with_the_same_spec_keeps_rows(tmp_path, store):
@@ -343,3 +361,128 @@ def test_cell_keys_are_columns(store):
     store.write([make_row(0)])
     (row,) = store.rows()
     assert {k: row[k] for k in CELL_KEYS} == {k: make_row(0)[k] for k in CELL_KEYS}
+
+
+# -- reading commands: read-only, nothing created or written -------------------------------
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+
+
+def test_reading_a_missing_path_creates_nothing(tmp_path):
+    path = tmp_path / "no" / "such" / "results.db"
+    with pytest.raises(ConfigError, match="no results database here") as info:
+        ResultStore(path, readonly=True)
+    assert "\n" not in str(info.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+def _foreign_sqlite(path: Path) -> None:
+    conn = sqlite3.connect(path)
+    conn.execute("CREATE TABLE measurements (x REAL)")
+    conn.commit()
+    conn.close()
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda p: p.write_bytes(b""), "is empty, not a results database"),
+        (lambda p: p.write_text("my notes\n" * 50), "is not a results database .file is not a"),
+        (_foreign_sqlite, r"is not a results database \(an SQLite file with tables measurements"),
+        (lambda p: p.write_bytes(b"SQLite format 3\x00\x10\x00"), "is not a results database"),
+    ],
+    ids=["empty", "text", "foreign-sqlite", "truncated-header"],
+)
+def test_reading_an_empty_foreign_or_corrupted_file_leaves_it_as_it_was(tmp_path, make, message):
+    folder = tmp_path / "d"
+    folder.mkdir()
+    path = folder / "results.db"
+    make(path)
+    before = _files(folder)
+    with pytest.raises(ConfigError, match=message) as info:
+        ResultStore(path, readonly=True)
+    assert "\n" not in str(info.value)
+    assert _files(folder) == before  # byte-identical, and no -wal, -shm or -journal
+
+
+def test_a_truncated_results_database_is_one_line_for_readers_and_writers(tmp_path, store):
+    store.write([make_row(0)])
+    store.close()
+    path = tmp_path / "results.db"
+    path.write_bytes(path.read_bytes()[:50])
+    for readonly in (True, False):
+        with pytest.raises(ConfigError, match="is not a results database") as info:
+            ResultStore(path, readonly=readonly)
+        assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("readonly", [True, False])
+def test_a_directory_or_a_device_is_refused(tmp_path, readonly):
+    with pytest.raises(ConfigError, match="is a directory"):
+        ResultStore(tmp_path, readonly=readonly)
+    with pytest.raises(ConfigError, match="is not a regular file"):
+        ResultStore("/dev/null", readonly=readonly)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_reading_a_closed_wal_database_writes_nothing_beside_it(tmp_path, store):
+    store.write([make_row(0), make_row(1)])
+    store.close()
+    before = _files(tmp_path)
+    assert set(before) == {"results.db"}  # the writer checkpointed and removed its files
+    with ResultStore(tmp_path / "results.db", readonly=True) as reader:
+        assert reader.status()["done"] == 2
+        assert [r["index"] for r in reader.rows()] == [0, 1]
+        assert reader.suite_info()["name"] == "smoke"
+        reader.export_csv(tmp_path / "out.csv")
+        with pytest.raises(sqlite3.Error):
+            reader.write([make_row(2)])
+    after = _files(tmp_path)
+    assert {k: after[k] for k in before} == before
+    assert set(after) == {"results.db", "out.csv", "out.schema.json"}
+
+
+def test_a_reader_sees_the_rows_of_a_writer_still_running(tmp_path, store):
+    store.write([make_row(0)])
+    assert (tmp_path / "results.db-wal").exists()  # the writer holds it open
+    with ResultStore(tmp_path / "results.db", readonly=True) as reader:
+        store.write([make_row(1)])
+        assert reader.status()["done"] == 2
+
+
+def test_a_reader_on_a_read_only_mount_falls_back_to_immutable(tmp_path, store, monkeypatch):
+    """On a read-only mount SQLite cannot make the -shm of a WAL file: mode=ro fails with
+    'unable to open database file' (as root, permissions cannot make one here, so the
+    refusal is simulated), and the file is read as immutable."""
+    store.write([make_row(0)])
+    store.close()
+    (tmp_path / "results.db-wal").write_bytes(b"")  # as a writer killed before its end leaves
+    real = sqlite3.connect
+    tried = []
+
+    def connect(database, *args, **kwargs):
+        tried.append(str(database).rsplit("?", 1)[-1])
+        if str(database).endswith("?mode=ro"):
+            raise sqlite3.OperationalError("unable to open database file")
+        return real(database, *args, **kwargs)
+
+    monkeypatch.setattr(sqlite3, "connect", connect)
+    with ResultStore(tmp_path / "results.db", readonly=True) as reader:
+        assert (reader.status()["suite"], reader.status()["done"]) == ("smoke", 1)
+    assert tried == ["mode=ro", "mode=ro&immutable=1"]
+
+
+def test_a_database_that_cannot_be_written_is_one_line_for_a_writer(tmp_path, store, monkeypatch):
+    store.close()
+    real = sqlite3.connect
+    # what SQLite does with a file it may only read (immutable, read-only mount, 0444)
+    monkeypatch.setattr(
+        sqlite3,
+        "connect",
+        lambda path, *a, **k: real(f"{Path(path).as_uri()}?mode=ro", *a, uri=True, **k),
+    )
+    with pytest.raises(ConfigError, match="cannot be written: attempt to write a readonly") as info:
+        ResultStore(tmp_path / "results.db")
+    assert "\n" not in str(info.value)

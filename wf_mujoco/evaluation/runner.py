@@ -6,14 +6,17 @@ task's rows to the :class:`~wf_mujoco.evaluation.store.ResultStore` in one trans
 as it finishes. A rerun on the same database skips the rollouts already stored, so an
 interrupted or killed run resumes without losing or repeating any. Every rollout's
 world seed comes from (suite seed, cell, index): the results are the same with one
-worker, several, or Dask.
+worker, several, or Dask. Tasks are made as they are submitted (:func:`iter_tasks`), a
+few per worker at a time, so memory does not grow with the number of rollouts.
 
 Each task carries its suite whole (:class:`SuitePayload`: the spec's text, every
 scenario's bundle, the plugins to import and the versions to have), so a worker on
 another machine reads no file. A worker checks the plugins and versions before its first
 task (:mod:`.workers`); one that cannot import a plugin ends the run with one line naming
 it and the plugin. On Dask, every worker is asked the same before anything is submitted,
-and a run left without any worker for ``worker_timeout`` seconds stops.
+and a run left without any worker for ``worker_timeout`` seconds stops. A LocalCluster
+(``dask_local``) listens on 127.0.0.1 only, its dashboard too (:data:`DASHBOARD`): it has
+no authentication.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -44,6 +48,14 @@ WORKER_TIMEOUT = 60.0
 """s a Dask run waits with no worker at all (none joined yet, or every one gone) before
 it stops with an error."""
 
+DASHBOARD = "127.0.0.1:8787"
+"""Where a LocalCluster's dashboard listens: loopback only, as it has no authentication
+(from another machine: ``ssh -L 8787:127.0.0.1:8787 HOST``, then localhost:8787)."""
+
+IN_FLIGHT_PER_THREAD = 2
+"""Tasks kept submitted per worker thread: enough to keep every worker busy, few enough
+that memory does not grow with the suite and an interrupt loses little."""
+
 
 @dataclass(frozen=True)
 class Task:
@@ -53,14 +65,32 @@ class Task:
     indices: tuple[int, ...]
 
 
-def plan_tasks(spec: SuiteSpec, done: set[tuple[str, int]]) -> list[Task]:
-    """The tasks of every rollout not yet in ``done`` (``(cell key, index)`` pairs)."""
-    tasks = []
+def iter_tasks(spec: SuiteSpec, done: set[tuple[str, int]]) -> Iterator[Task]:
+    """The tasks of every rollout not yet in ``done`` (``(cell key, index)`` pairs), made
+    as they are asked for: memory holds one task, however many rollouts the suite has."""
     for c, cell in enumerate(spec.cells()):
-        left = [i for i in range(spec.rollouts) if (cell.key, i) not in done]
-        for start in range(0, len(left), spec.batch):
-            tasks.append(Task(c, tuple(left[start : start + spec.batch])))
-    return tasks
+        task: list[int] = []
+        for i in range(spec.rollouts):
+            if (cell.key, i) in done:
+                continue
+            task.append(i)
+            if len(task) == spec.batch:
+                yield Task(c, tuple(task))
+                task = []
+        if task:
+            yield Task(c, tuple(task))
+
+
+def plan_tasks(spec: SuiteSpec, done: set[tuple[str, int]]) -> list[Task]:
+    """:func:`iter_tasks` as a list."""
+    return list(iter_tasks(spec, done))
+
+
+def rollouts_left(spec: SuiteSpec, done: set[tuple[str, int]]) -> int:
+    """How many rollouts of ``spec`` are not in ``done``, without listing them."""
+    keys = {cell.key for cell in spec.cells()}
+    stored = sum(1 for key, i in done if key in keys and 0 <= i < spec.rollouts)
+    return spec.total - stored
 
 
 @dataclass(frozen=True)
@@ -250,6 +280,7 @@ def run_suite(
     workers: int = 1,
     scheduler: str | None = None,
     dask_local: int | None = None,
+    dashboard: str | None = DASHBOARD,
     progress: bool = True,
     worker_timeout: float = WORKER_TIMEOUT,
 ) -> RunStats:
@@ -261,14 +292,18 @@ def run_suite(
             changed since the run started, is refused).
         workers: local worker processes (1: run in this process).
         scheduler: address of a running Dask scheduler (``tcp://host:8786``).
-        dask_local: start a Dask LocalCluster with this many worker processes.
+        dask_local: start a Dask LocalCluster with this many worker processes (≥ 1).
+        dashboard: ``host:port`` the LocalCluster's dashboard listens on (default
+            :data:`DASHBOARD`, loopback only; another port is taken if it is busy), or
+            None for no dashboard; where it listens is printed to stderr.
         progress: show a progress bar with rate and ETA.
         worker_timeout: s a Dask run waits with no worker (default :data:`WORKER_TIMEOUT`,
             60 s) before it stops with an error.
 
     Raises:
-        ConfigError: a plan, filter or mismatch registered only in this process while
-            the run uses other processes (workers > 1 or Dask).
+        ConfigError: workers or dask_local below 1, both a scheduler and dask_local; a
+            plan, filter or mismatch registered only in this process while the run uses
+            other processes (workers > 1 or Dask).
         WfError: a worker cannot import a plugin or has other versions (one line naming
             the worker); a worker died; a Dask run without workers for ``worker_timeout``.
 
@@ -281,6 +316,7 @@ def run_suite(
     t0 = time.perf_counter()
     stats = RunStats()
     db = Path(db)
+    _check_backend(workers, scheduler, dask_local)
     if scheduler or dask_local:
         check_shippable(plugin_names(spec), "Dask")
     elif workers > 1:
@@ -290,11 +326,19 @@ def run_suite(
         store.open_suite(
             spec.name, spec.text, spec.hash, expected_total=spec.total, scenarios=spec.sources
         )
-        tasks = plan_tasks(spec, store.done())
-        todo = sum(len(t.indices) for t in tasks)
+        done = store.done()
+        todo = rollouts_left(spec, done)
+        tasks = iter_tasks(spec, done)
         bar = tqdm(total=todo, desc=spec.name, unit="rollout", disable=not progress, smoothing=0.1)
         results = _results(
-            SuitePayload.of(spec), tasks, traj_dir, workers, scheduler, dask_local, worker_timeout
+            SuitePayload.of(spec),
+            tasks,
+            traj_dir,
+            workers,
+            scheduler,
+            dask_local,
+            worker_timeout,
+            dashboard,
         )
         offered: set[tuple[str, int]] = set()
         try:
@@ -326,18 +370,30 @@ def run_suite(
     return stats
 
 
+def _check_backend(workers: int, scheduler: str | None, dask_local: int | None) -> None:
+    """ConfigError (one line) for a worker count below 1 or two backends at once."""
+    from wf_mujoco.errors import ConfigError
+
+    for name, value in (("workers", workers), ("dask_local", dask_local)):
+        if value is not None and (isinstance(value, bool) or int(value) != value or value < 1):
+            raise ConfigError(f"{name} must be a whole number ≥ 1, got {value!r}")
+    if scheduler and dask_local is not None:
+        raise ConfigError("give a Dask scheduler or dask_local, not both")
+
+
 def _results(
     payload: SuitePayload,
-    tasks: list[Task],
+    tasks: Iterable[Task],
     traj_dir: str | None,
     workers: int,
     scheduler: str | None,
     dask_local: int | None,
     worker_timeout: float = WORKER_TIMEOUT,
+    dashboard: str | None = None,
 ) -> Iterator[list[dict]]:
     """Rows of each task as it completes, from the chosen backend."""
     if scheduler or dask_local:
-        yield from _dask(payload, tasks, traj_dir, scheduler, dask_local, worker_timeout)
+        yield from _dask(payload, tasks, traj_dir, scheduler, dask_local, worker_timeout, dashboard)
     elif workers <= 1:
         for task in tasks:
             yield run_task(payload, task, traj_dir)
@@ -368,7 +424,7 @@ def _pool(payload, tasks, traj_dir, workers) -> Iterator[list[dict]]:
         pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _fill(pending: set, queue: Iterator[Task], submit: Callable[[Task], Future], size: int) -> None:
+def _fill(pending: set, queue: Iterator[Task], submit: Callable[[Task], Any], size: int) -> None:
     """Keep ``size`` tasks in flight, so an interrupt loses little."""
     while len(pending) < size:
         task = next(queue, None)
@@ -377,7 +433,11 @@ def _fill(pending: set, queue: Iterator[Task], submit: Callable[[Task], Future],
         pending.add(submit(task))
 
 
-def _dask(payload, tasks, traj_dir, scheduler, dask_local, worker_timeout) -> Iterator[list[dict]]:
+def _dask(
+    payload, tasks, traj_dir, scheduler, dask_local, worker_timeout, dashboard=None
+) -> Iterator[list[dict]]:
+    import sys
+
     from dask.distributed import Client, LocalCluster
     from dask.distributed import wait as dask_wait
 
@@ -386,14 +446,33 @@ def _dask(payload, tasks, traj_dir, scheduler, dask_local, worker_timeout) -> It
         client = Client(scheduler, timeout=worker_timeout)
         where = f"the scheduler {scheduler}"
     else:
-        cluster = LocalCluster(n_workers=int(dask_local), threads_per_worker=1, processes=True)
+        cluster = LocalCluster(
+            n_workers=int(dask_local),
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",  # the scheduler too: its workers are on this machine
+            dashboard_address=dashboard,
+            worker_dashboard_address=None,
+        )
         client = Client(cluster)
         where = "the local cluster"
+        if dashboard is not None:
+            print(f"Dask dashboard: {cluster.dashboard_link} (this machine only)", file=sys.stderr)
     try:
         check_dask_workers(
             client, payload.plugins, dict(payload.versions), timeout=worker_timeout, where=where
         )
-        pending = {client.submit(run_task, payload, t, traj_dir, pure=False) for t in tasks}
+        queue = iter(tasks)
+
+        def submit(task: Task):
+            return client.submit(run_task, payload, task, traj_dir, pure=False)
+
+        def in_flight() -> int:
+            threads = sum(client.nthreads().values())
+            return IN_FLIGHT_PER_THREAD * max(1, threads)
+
+        pending: set = set()
+        _fill(pending, queue, submit, in_flight())
         poll = min(1.0, worker_timeout / 4)
         last_seen = time.monotonic()  # when a worker was last known to be there
 
@@ -411,6 +490,7 @@ def _dask(payload, tasks, traj_dir, scheduler, dask_local, worker_timeout) -> It
         while pending:
             try:
                 done, pending = dask_wait(pending, timeout=poll, return_when="FIRST_COMPLETED")
+                pending = set(pending)
             except TimeoutError:
                 done = set()
                 check_alive()
@@ -424,6 +504,7 @@ def _dask(payload, tasks, traj_dir, scheduler, dask_local, worker_timeout) -> It
                     except TimeoutError:
                         check_alive()
                 last_seen = time.monotonic()
+                _fill(pending, queue, submit, in_flight())
                 yield rows
     finally:
         client.close()

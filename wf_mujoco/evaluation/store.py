@@ -14,6 +14,9 @@ after a crash) keeps its first row. Rows follow :data:`~.records.ROW_KEYS`::
         store.export_csv("results.csv")  # and results.schema.json: EXPORT_COLUMNS
         spec = store.suite_spec()  # the suite again, from the file alone
 
+    with ResultStore("results.db", readonly=True) as store:  # status, report, export
+        store.status()  # creates and writes nothing; an empty or foreign file is refused
+
 Besides the suite (table ``suite``) and the rows (``rollouts``), the table ``scenarios``
 holds each scenario of the suite whole (:class:`~wf_mujoco.scenarios.bundle.ScenarioBundle`
 JSON: its TOML and every file it references), so a report or a worker never needs the
@@ -254,6 +257,27 @@ def _what_changed(held: ScenarioBundle, now: ScenarioBundle) -> str:
     return "changed"
 
 
+def _reason(exc: BaseException | None) -> str:
+    """An OS or SQLite error as a phrase, with the fix where one is known."""
+    text = " ".join(str(exc).split())
+    name = getattr(exc, "sqlite_errorname", "")
+    if name.startswith("SQLITE_READONLY") or isinstance(exc, PermissionError):
+        return f"{text} (a read-only file, directory or mount: pass a --db file you can write)"
+    if name.startswith("SQLITE_CANTOPEN"):
+        return f"{text} (check that the directory exists and may be read and written)"
+    return text
+
+
+def _is_wal(path: Path) -> bool:
+    """Whether an SQLite file's header says WAL mode (its read and write versions are 2)."""
+    try:
+        with open(path, "rb") as f:
+            header = f.read(20)
+    except OSError:
+        return False
+    return header.startswith(b"SQLite format 3\x00") and header[18:20] == b"\x02\x02"
+
+
 def _json_default(value: Any) -> Any:
     # numpy scalars and arrays (sampled mismatch values) have no JSON encoding of their own
     if hasattr(value, "tolist"):
@@ -267,19 +291,35 @@ class ResultStore:
     A context manager; the connection is closed on exit. Open one store per process
     (a store is not shared across processes or threads); several processes may open
     the same file.
+
+    With ``readonly`` (``suite status``, ``report``, ``export``) the file must already be
+    a results database: nothing is created or written, not the file, its directory, nor
+    SQLite's ``-wal``/``-shm`` files (a WAL file no writer has open is read as immutable;
+    so is one on a read-only mount, where rows still in a ``-wal`` left by a killed writer
+    are not seen). A missing path, a directory, a device, an empty or foreign file and a
+    corrupted one each raise one ConfigError line.
     """
 
-    def __init__(self, path: str | os.PathLike[str]):
+    def __init__(self, path: str | os.PathLike[str], *, readonly: bool = False):
         self.path = Path(path)
+        self.readonly = readonly
         if self.path.is_dir():
             raise ConfigError(f"{self.path} is a directory, not a results database file")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            self._conn = sqlite3.connect(
-                self.path, timeout=BUSY_TIMEOUT, isolation_level="IMMEDIATE"
+        if self.path.exists() and not self.path.is_file():
+            raise ConfigError(
+                f"{self.path} is not a regular file (a device, a pipe or a socket), not a "
+                "results database: pass a database file"
             )
-        except sqlite3.Error as exc:
-            raise ConfigError(f"{self.path} cannot be opened: {exc}") from exc
+        if readonly:
+            self._conn = self._connect_readonly()
+        else:
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self._conn = sqlite3.connect(
+                    self.path, timeout=BUSY_TIMEOUT, isolation_level="IMMEDIATE"
+                )
+            except (OSError, sqlite3.Error) as exc:
+                raise ConfigError(f"{self.path} cannot be opened: {_reason(exc)}") from None
         try:
             self._prepare()
         except sqlite3.DatabaseError as exc:
@@ -287,14 +327,60 @@ class ResultStore:
             if getattr(exc, "sqlite_errorname", "") in ("SQLITE_NOTADB", "SQLITE_CORRUPT"):
                 raise ConfigError(
                     f"{self.path} is not a results database ({exc}): pass another --db file"
-                ) from exc
-            raise
+                ) from None
+            what = "read" if readonly else "written"
+            raise ConfigError(f"{self.path} cannot be {what}: {_reason(exc)}") from None
         except BaseException:
             self._conn.close()
             raise
 
+    def _connect_readonly(self) -> sqlite3.Connection:
+        """A connection that cannot write, nor create the file or SQLite's side files."""
+        if not self.path.is_file():
+            raise ConfigError(
+                f"{self.path}: no results database here; run `wf-mujoco suite run` first"
+            )
+        uri = self.path.resolve().as_uri()
+        # A WAL database read in mode=ro creates -wal and -shm files beside it unless
+        # they exist (a writer has it open). Without them no writer is there and every
+        # row is in the file itself: read it as immutable, which writes nothing.
+        wal = self.path.with_name(self.path.name + "-wal").exists()
+        modes = ["mode=ro", "mode=ro&immutable=1"] if wal else ["mode=ro&immutable=1"]
+        if not wal and not _is_wal(self.path):
+            modes = ["mode=ro"]  # a rollback-journal or empty file: ro writes nothing
+        error: sqlite3.Error | None = None
+        for mode in modes:
+            try:
+                conn = sqlite3.connect(f"{uri}?{mode}", uri=True, timeout=BUSY_TIMEOUT)
+                conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+                return conn
+            except sqlite3.DatabaseError as exc:
+                if getattr(exc, "sqlite_errorname", "") in ("SQLITE_NOTADB", "SQLITE_CORRUPT"):
+                    raise ConfigError(
+                        f"{self.path} is not a results database ({exc}): pass another file"
+                    ) from None
+                error = exc  # a read-only mount: the -shm cannot be made; try immutable
+        raise ConfigError(f"{self.path} cannot be read: {_reason(error)}") from None
+
     def _prepare(self) -> None:
         conn = self._conn
+        if self.readonly:
+            tables = {
+                r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
+            }
+            version = conn.execute("PRAGMA user_version").fetchone()[0]
+            if not tables:
+                raise ConfigError(
+                    f"{self.path} is empty, not a results database; run `wf-mujoco suite run` first"
+                )
+            if version != SCHEMA_VERSION or not {"suite", "rollouts"} <= tables:
+                raise ConfigError(
+                    f"{self.path} is not a results database (an SQLite file with tables "
+                    f"{', '.join(sorted(tables))}): pass another file"
+                )
+            self._has_scenarios = "scenarios" in tables
+            return
+        self._has_scenarios = True
         conn.execute("PRAGMA journal_mode=WAL")
         conn.execute("PRAGMA synchronous=NORMAL")
         # one immediate transaction so that two processes creating the file do not race
@@ -316,6 +402,10 @@ class ResultStore:
                 )
             elif "scenarios" not in tables:  # written before scenarios were stored
                 conn.execute(_SCENARIOS_SCHEMA)
+            else:
+                # a write, so that a file SQLite could open for reading only (read-only,
+                # immutable, on a read-only mount) is refused now, not at its first row
+                conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
 
     @contextmanager
     def _immediate(self) -> Iterator[None]:
@@ -354,7 +444,10 @@ class ResultStore:
     ) -> None:
         """Record the suite in an empty store, or accept (resume) one with the same spec_hash.
 
-        ``expected_total`` is the number of rollouts the suite will run, for :meth:`status`.
+        A suite is the same if its hash is, or if the stored text and ``spec_text`` parse
+        alike (:func:`~.spec.spec_difference`: comments and layout aside); so a file
+        written when the hash was the text's own resumes too. ``expected_total`` is the
+        number of rollouts the suite will run, for :meth:`status`.
         ``scenarios`` (:attr:`SuiteSpec.sources`) are stored whole; on resume each must
         have the digest stored. A store already holding another spec, or a scenario that
         changed since, raises ConfigError naming it.
@@ -377,14 +470,24 @@ class ResultStore:
                         expected_total,
                     ),
                 )
-            elif held[1] != spec_hash:
+            elif held[1] != spec_hash and (changed := self._spec_change(spec_text)):
                 raise ConfigError(
-                    f"{self.path} holds results of suite {held[0]!r} (spec {held[1][:12]}); "
-                    "a different spec cannot be added: use another --db file or delete it"
+                    f"{self.path} holds results of suite {held[0]!r} (spec {held[1][:12]}), "
+                    f"whose spec differs in {changed}; a different spec cannot be added: use "
+                    "another --db file or delete it"
                 )
             else:
                 self._conn.execute("UPDATE suite SET expected_total = ?", (expected_total,))
             self._check_scenarios(scenarios)
+
+    def _spec_change(self, spec_text: str) -> str | None:
+        """What differs between the stored spec and ``spec_text`` once both are parsed
+        (None: one suite). A file written before specs were compared parsed holds the
+        text's own hash; its text is compared the same way."""
+        from wf_mujoco.evaluation.spec import spec_difference
+
+        (held,) = self._conn.execute("SELECT spec_text FROM suite").fetchone()
+        return spec_difference(held, spec_text)
 
     def _check_scenarios(self, scenarios: list[SuiteScenario]) -> None:
         """Store the scenarios not stored yet; refuse one whose text differs from the stored."""
@@ -441,6 +544,8 @@ class ResultStore:
         """The stored scenarios of the suite, in the spec's order (none in an older file)."""
         from wf_mujoco.scenarios.bundle import ScenarioBundle
 
+        if not self._has_scenarios:  # read-only, a file written before they were stored
+            return []
         return [
             SuiteScenario(ref, name, kind, ScenarioBundle.from_json(bundle))
             for ref, name, kind, bundle in self._conn.execute(
