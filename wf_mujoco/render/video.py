@@ -215,10 +215,20 @@ def render_frames(
 
 
 def _check_video_path(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a Path, if it can be a video file: one line naming it otherwise."""
     p = Path(path)
     if p.suffix.lower() not in VIDEO_SUFFIXES:
         raise ConfigError(
             f"unsupported video file suffix {p.suffix!r}; use one of {', '.join(VIDEO_SUFFIXES)}",
+            source=str(p),
+        )
+    if p.is_dir():
+        raise ConfigError(
+            "this is a directory; give a video file name in it (e.g. rollout.mp4)", source=str(p)
+        )
+    if p.parent.exists() and not p.parent.is_dir():
+        raise ConfigError(
+            f"{str(p.parent)!r} is a file, not a directory; write the video elsewhere",
             source=str(p),
         )
     return p
