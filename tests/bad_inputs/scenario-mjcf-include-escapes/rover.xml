@@ -1,0 +1,3 @@
+<mujoco model="rover">
+  <include file="../../../../../../../etc/passwd"/>
+</mujoco>

@@ -1,0 +1,3 @@
+<mujoco model="rover">
+  <asset><mesh name="m" file="/etc/passwd"/></asset>
+</mujoco>

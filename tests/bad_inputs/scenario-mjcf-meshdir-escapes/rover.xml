@@ -1,0 +1,4 @@
+<mujoco model="rover">
+  <compiler meshdir="../../.."/>
+  <asset><mesh name="m" file="rover.stl"/></asset>
+</mujoco>

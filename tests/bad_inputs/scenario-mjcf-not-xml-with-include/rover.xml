@@ -1,0 +1,3 @@
+<mujoco model="rover&unknown;">
+  <include file="/etc/passwd"/>
+</mujoco>
