@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import os
 import signal
 import sqlite3
@@ -12,7 +13,7 @@ import time
 import pytest
 
 from wf_mujoco import cli
-from wf_mujoco.errors import ConfigError
+from wf_mujoco.errors import ConfigError, WfError
 from wf_mujoco.evaluation import runner
 from wf_mujoco.evaluation.runner import RunStats, plan_tasks, rows_equal, run_suite
 from wf_mujoco.evaluation.spec import load_suite_text
@@ -42,12 +43,13 @@ def spec(horizon=2.0):
     return load_suite_text(SUITE.format(horizon=horizon), origin="tiny.toml")
 
 
-def test_same_results_with_one_worker_two_workers_and_dask(tmp_path):
+def test_same_results_with_one_worker_two_workers_and_dask(tmp_path, capsys):
     s = spec()
     stats = run_suite(s, tmp_path / "w1.db", workers=1, progress=False)
     assert stats.written == s.total == 12
     run_suite(s, tmp_path / "w2.db", workers=2, progress=False)
     run_suite(s, tmp_path / "dask.db", dask_local=2, progress=False)
+    assert "Dask dashboard: http://127.0.0.1:" in capsys.readouterr().err
     with (
         ResultStore(tmp_path / "w1.db") as a,
         ResultStore(tmp_path / "w2.db") as b,
@@ -80,8 +82,10 @@ def test_rerun_skips_finished_and_a_different_spec_is_refused(tmp_path):
     run_suite(spec(), db, progress=False)
     again = run_suite(spec(), db, progress=False)
     assert again.written == 0
-    with pytest.raises(ConfigError, match="different spec"):
+    with pytest.raises(ConfigError, match=r"differs in horizon \(2.0 → 3.0\); a different spec"):
         run_suite(spec(horizon=3.0), db, progress=False)
+    commented = "# the same suite, commented\n" + SUITE.format(horizon=2.0).replace("\n", "  \n")
+    assert run_suite(load_suite_text(commented, origin="c"), db, progress=False).written == 0
 
 
 def racing_writer(monkeypatch, db, reference, tasks_first: int | None) -> None:
@@ -138,15 +142,70 @@ def test_suite_run_says_how_many_rows_are_new_and_how_many_were_already_stored(
     assert out.startswith("tiny: 0 rollouts run in ") and out.endswith(f", 0 new rows in {db}")
 
 
-def test_a_cell_key_twice_in_a_spec_is_run_twice_stored_once_and_said_so(tmp_path):
-    # open-field's "auto" filter is "perfect": the two filters may give one cell key
+def test_a_spec_whose_cells_collide_is_refused_before_anything_runs(tmp_path):
+    # open-field's "auto" filter is "perfect": the two filters would give one cell key, and
+    # the suite would never finish (its status "left" stuck above 0)
     text = SUITE.format(horizon=1.0).replace('filters = ["auto"]', 'filters = ["perfect", "auto"]')
-    s = load_suite_text(text.replace('["bug-trap", "open-field"]', '["open-field"]'), origin="t")
-    keys = [c.key for c in s.cells()]
-    twice = (len(keys) - len(set(keys))) * s.rollouts
-    stats = run_suite(s, tmp_path / "dup.db", progress=False)
-    assert (stats.ran, stats.written, stats.repeated) == (s.total, s.total - twice, twice)
-    assert stats.already_stored == 0 and "another process" not in stats.summary("t", "d")
+    with pytest.raises(ConfigError, match="'perfect' and 'auto' are both 'perfect' on scenario"):
+        load_suite_text(text.replace('["bug-trap", "open-field"]', '["open-field"]'), origin="t")
+
+
+def test_tasks_are_made_as_they_are_asked_for():
+    text = SUITE.format(horizon=1.0).replace("rollouts = 3", "rollouts = 250000")
+    s = load_suite_text(text, origin="t")  # 4 cells: a million rollouts
+    assert s.total == 1_000_000
+    tasks = runner.iter_tasks(s, {(s.cells()[0].key, 0)})
+    assert inspect.isgenerator(tasks)
+    assert next(tasks) == runner.Task(0, (1, 2)) and next(tasks) == runner.Task(0, (3, 4))
+    done = {(s.cells()[0].key, 0), (s.cells()[1].key, 7), ("a cell of no spec", 1)}
+    assert runner.rollouts_left(s, done) == 1_000_000 - 2
+    small = spec()
+    assert plan_tasks(small, set()) == list(runner.iter_tasks(small, set()))
+
+
+@pytest.mark.parametrize(
+    ("backend", "message"),
+    [
+        ({"workers": 0}, "workers must be a whole number ≥ 1, got 0"),
+        ({"dask_local": 0}, "dask_local must be a whole number ≥ 1, got 0"),
+        ({"dask_local": -1}, "dask_local must be a whole number ≥ 1, got -1"),
+        ({"scheduler": "tcp://127.0.0.1:1", "dask_local": 1}, "not both"),
+    ],
+)
+def test_a_backend_without_workers_is_refused_before_the_database(tmp_path, backend, message):
+    with pytest.raises(ConfigError, match=message):
+        run_suite(spec(), tmp_path / "r.db", progress=False, **backend)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("dashboard", "printed"), [("127.0.0.1:8787", True), (None, False)])
+def test_the_local_cluster_listens_on_loopback_only(
+    tmp_path, monkeypatch, capsys, dashboard, printed
+):
+    import dask.distributed
+
+    seen = {}
+
+    class Cluster:
+        dashboard_link = "http://127.0.0.1:8787/status"
+
+        def __init__(self, **kwargs):
+            seen.update(kwargs)
+
+        def close(self):
+            pass
+
+    class Client:
+        def __init__(self, cluster):
+            raise RuntimeError("no cluster in this test")
+
+    monkeypatch.setattr(dask.distributed, "LocalCluster", Cluster)
+    monkeypatch.setattr(dask.distributed, "Client", Client)
+    with pytest.raises(WfError, match="no cluster in this test"):
+        run_suite(spec(), tmp_path / "r.db", dask_local=1, dashboard=dashboard, progress=False)
+    assert seen["host"] == "127.0.0.1" and seen["dashboard_address"] == dashboard
+    assert seen["worker_dashboard_address"] is None
+    assert runner.DASHBOARD == "127.0.0.1:8787"
 
 
 def test_run_stats_summary():
