@@ -17,6 +17,7 @@ from wf_mujoco.evaluation.runner import run_suite
 from wf_mujoco.evaluation.spec import load_suite
 from wf_mujoco.evaluation.stats import summarize
 from wf_mujoco.evaluation.store import ResultStore
+from wf_mujoco.paths import inside, safe_name
 from wf_mujoco.textable import format_table
 
 
@@ -35,7 +36,7 @@ def run_demo(
     """
     spec = load_suite(suite)
     out = Path(out)
-    db = out / f"{spec.name}.db"
+    db = inside(out, f"{safe_name(spec.name)}.db")  # the name is the spec's: untrusted
     run_suite(spec, db, workers=workers, progress=progress)
     with ResultStore(db) as store:
         report = report_suite(store, out / "report", videos=videos, progress=False)
