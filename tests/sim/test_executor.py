@@ -194,3 +194,15 @@ def test_a_bad_wall_limit_is_an_error(bad):
     with pytest.raises(ConfigError, match="finite number of seconds"):
         with executor.wall_time_limit(bad):
             pass
+
+
+def test_cli_rollout_time_limit_records_the_status(capsys):
+    """`wf-mujoco rollout --time-limit 0`: stopped at once, a recorded status, exit 0."""
+    import json
+
+    from wf_mujoco.cli import main
+
+    assert main(["rollout", "open-field", "--time-limit", "0", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (out["status"], out["steps"]) == ("time-limit", 0)
+    assert out["reason"] == "stopped at the wall-time limit of 0 s"
