@@ -148,7 +148,9 @@ def test_a_polygon_over_the_vertex_limit_is_one_clear_error():
 def test_a_workspace_over_the_vertex_limit_is_one_clear_error(monkeypatch):
     monkeypatch.setattr(shapes, "MAX_VERTICES", 10)
     obstacles = (Box((2.0, 2.0), (1.0, 1.0)), Box((5.0, 5.0), (1.0, 1.0)), Disc((8, 8), 0.5))
-    with pytest.raises(ConfigError, match=r"obstacles \(4\) hold 12 vertices") as err:
+    with pytest.raises(
+        ConfigError, match=r"obstacles \(4, a disc counting 1\) hold 12 vertices"
+    ) as err:
         Workspace((0, 0, 10, 10), (*obstacles, Polygon(ring(3, 1.0, 5.0))))
     assert "\n" not in str(err.value) and "limit of 10" in str(err.value)
     Workspace((0, 0, 10, 10), obstacles[:2])  # 8 vertices: within the limit

@@ -36,8 +36,8 @@ MAX_PIECE_VERTICES = 16
 
 def _too_many(count: int, what: str) -> str:
     return (
-        f"{what} {count:,} vertices, more than the limit of {MAX_VERTICES:,} (one per disc); "
-        "simplify the polygons (e.g. shapely's simplify) or use fewer obstacles"
+        f"{what} {count:,} vertices, more than the limit of {MAX_VERTICES:,}; simplify "
+        "the polygons (e.g. shapely's simplify) or use fewer obstacles"
     )
 
 
@@ -351,7 +351,8 @@ class Workspace:
                 )
         total = sum(ob.vertex_count for ob in obstacles)
         if total > MAX_VERTICES:
-            raise ConfigError(_too_many(total, f"Workspace.obstacles ({len(obstacles)}) hold"))
+            what = f"Workspace.obstacles ({len(obstacles)}, a disc counting 1) hold"
+            raise ConfigError(_too_many(total, what))
         object.__setattr__(self, "obstacles", obstacles)
 
     @cached_property
