@@ -70,7 +70,9 @@ def test_control_latency_delays_the_action_by_whole_periods():
 def test_a_blown_up_simulation_is_a_diverged_rollout(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT where it warns
     sc = scenarios.load("canyon-landing")
-    world = TrueWorld(sc, mismatch=MismatchSpec.parse(["thrust_scale=1e13"]))
+    world = TrueWorld(sc)
+    # A thrust 1e13 times the nominal, beyond any mismatch's range: set on the model itself.
+    world.model.actuator_gainprm[:, 0] *= 1e13
     r = execute(world, Constant([0.0, 0.0, 1.0]), PerfectState())
     assert r.status == "diverged"
     assert "unstable" in r.reason or "non-finite" in r.reason
