@@ -189,3 +189,32 @@ def test_scenarios_show_of_a_fine_circle_and_300_boxes_is_bounded(tmp_path, caps
     # read_text_file's read buffer of MAX_TEXT_BYTES is traced (though never touched);
     # the rest, set-up included, is about 1 MB, where the padded set-up took 10.8 GB.
     assert peak < MAX_TEXT_BYTES + 16 * 2**20, f"{peak:,} B"
+
+
+def test_scenarios_show_of_a_polygon_over_the_limit_is_one_line(tmp_path, capsys):
+    """The CLI's one line, on a file generated here (over 2 MB: not kept in the repo)."""
+    zigzag = ", ".join(f"[{i}, {1 + i % 2}]" for i in range(MAX_VERTICES + 1))
+    text = f"""name = "too-many-vertices"
+[system]
+name = "double-integrator"
+dim = 2
+[robot]
+shape = "disc"
+radius = 0.3
+[workspace]
+bounds = [-1.0, -10.0, {MAX_VERTICES + 2}.0, 10.0]
+[[obstacles]]
+kind = "polygon"
+vertices = [{zigzag}, [{MAX_VERTICES}, -5], [0, -5]]
+[start]
+state = [0.0, 8.0, 0.0, 0.0]
+[goal]
+center = [5.0, 8.0, 0.0, 0.0]
+tolerance = [0.5, 0.5, 0.5, 0.5]
+"""
+    path = tmp_path / "bad.toml"
+    path.write_text(text, encoding="utf-8")
+    assert cli.main(["scenarios", "show", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err
+    assert "Polygon.vertices holds 200,003 vertices, more than the limit of 200,000" in err
