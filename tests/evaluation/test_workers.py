@@ -174,7 +174,7 @@ def test_a_scheduler_without_workers_fails_after_the_timeout(tmp_path):
     spec = load_suite_text(
         SUITE.format(plugin="tracker")
         .replace("scen/field.toml", "bug-trap")
-        .replace('label = "plug"', 'label = "again"'),
+        .replace('label = "plug"', 'label = "slower"\nparams = { speed = 0.3 }'),
         origin="t.toml",
     )
     with LocalCluster(n_workers=0, processes=True) as cluster:
