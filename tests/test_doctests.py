@@ -19,6 +19,7 @@ import pytest
         "wf_mujoco.sensing.istate",
         "wf_mujoco.sensing.gap_tree",
         "wf_mujoco.trajectory",
+        "wf_mujoco.paths",
     ],
 )
 def test_docstring_examples(module):
