@@ -1,8 +1,8 @@
 """PPO on a scenario's Gymnasium env, against a uniform random policy on the same episodes.
 
     pip install -e ".[rl]"          # stable-baselines3 (and torch); never in the tests' extra
-    python scripts/ppo_gym.py       # bug-trap, 150 000 steps: a few minutes on 2 CPU cores
-    python scripts/ppo_gym.py --scenario open-field --timesteps 300000 --episodes 50
+    python scripts/ppo_gym.py       # puck-reach, 100 000 steps: a few minutes on 2 CPU cores
+    python scripts/ppo_gym.py --scenario bug-trap --timesteps 150000 --episodes 50
 
 Trains stable-baselines3's PPO with the discount γ of the env's potential-based shaping
 (:class:`wf_mujoco.gym.WfEnv`: ``F = γΦ(x') − Φ(x)``, so the shaping leaves every
@@ -26,6 +26,7 @@ import argparse
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -33,9 +34,9 @@ import numpy as np
 from wf_mujoco import scenarios
 from wf_mujoco.gym import DEFAULT_GAMMA, WfEnv
 
-DEFAULT_SCENARIO = "bug-trap"
-"""The simplest built-in task: a double integrator (4 states, 2 accelerations, already
-in [−1, 1]) with one obstacle, tagged "smoke"."""
+DEFAULT_SCENARIO = str(Path(__file__).with_name("ppo_reach.toml"))
+"""The simplest task: a double integrator (4 states, 2 accelerations, already in
+[−1, 1]) in an empty room, its goal 4 m away at any speed (``ppo_reach.toml``)."""
 DEFAULT_SHAPING = 0.5
 
 
@@ -100,8 +101,10 @@ def table(rows: dict[str, Summary], episodes: int) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default=DEFAULT_SCENARIO, choices=scenarios.names())
-    ap.add_argument("--timesteps", type=int, default=150_000, help="PPO training steps")
+    ap.add_argument(
+        "--scenario", default=DEFAULT_SCENARIO, help="a built-in name or a scenario file"
+    )
+    ap.add_argument("--timesteps", type=int, default=100_000, help="PPO training steps")
     ap.add_argument("--episodes", type=int, default=20, help="evaluation episodes per policy")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--shaping", type=float, default=DEFAULT_SHAPING, help="potential scale s")
@@ -152,8 +155,9 @@ def main(argv: list[str] | None = None) -> int:
     rng = np.random.default_rng(args.seed + 1)
     random = evaluate(lambda y: rng.uniform(-1.0, 1.0, env.action_space.shape), env, seeds)
 
+    name = scenarios.load(args.scenario).name
     print(
-        f"{args.scenario}: PPO {args.timesteps} steps in {train_s:.0f} s "
+        f"{name}: PPO {args.timesteps} steps in {train_s:.0f} s "
         f"(γ = {args.gamma}, shaping s = {args.shaping}, {args.n_envs} envs)"
     )
     print(table({"PPO": ppo, "random": random}, args.episodes))
