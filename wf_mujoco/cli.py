@@ -261,7 +261,6 @@ def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
     from wf_mujoco import scenarios
     from wf_mujoco.assembly import render_run, run_rollout
     from wf_mujoco.scenarios.loader import check_horizon
-    from wf_mujoco.sim.executor import wall_time_limit
 
     sc = scenarios.load(args.scenario)
     # Where the files go is settled before the rollout runs, so a bad path costs nothing.
@@ -281,17 +280,17 @@ def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
         plan_params["planner"] = args.planner
     if args.horizon is not None:  # against this scenario's period, before anything is built
         check_horizon(args.horizon, sc.true_world.control_period, name="--horizon")
-    with wall_time_limit(args.time_limit):
-        run = run_rollout(
-            sc,
-            plan=plan,
-            filter=args.filter,
-            mismatch=args.mismatch,
-            seed=args.seed,
-            horizon=args.horizon,
-            plan_params=plan_params,
-            filter_params=parse_params(args.filter_param, "--filter-param"),
-        )
+    run = run_rollout(
+        sc,
+        plan=plan,
+        filter=args.filter,
+        mismatch=args.mismatch,
+        seed=args.seed,
+        horizon=args.horizon,
+        plan_params=plan_params,
+        filter_params=parse_params(args.filter_param, "--filter-param"),
+        wall_limit=args.time_limit,
+    )
     r = run.rollout
     metrics = r.metrics(sc) | {"mismatch": r.info["mismatch_values"], "seed": args.seed}
     if video:

@@ -44,6 +44,7 @@ def run_rollout(
     horizon: float | None = None,
     plan_params: Mapping[str, Any] | None = None,
     filter_params: Mapping[str, Any] | None = None,
+    wall_limit: float | None = None,
 ) -> RolloutRun:
     """Execute the plan ``plan`` with the filter ``filter`` in a TrueWorld of ``scenario``.
 
@@ -51,7 +52,9 @@ def run_rollout(
     built with ``plan_params`` and ``filter_params`` (checked against their signatures
     first). ``mismatch`` is a MismatchSpec or ``KEY=VALUE`` strings
     (``mass_scale=uniform:0.2``). The rollout's ``info`` records the names, the seed and
-    every sampled mismatch value.
+    every sampled mismatch value. ``wall_limit`` [s of wall time, finite, ≥ 0] stops the
+    closed loop with status ``time-limit`` (as a suite's ``time_limit``); building the
+    plan is not counted.
     """
     spec = mismatch if isinstance(mismatch, MismatchSpec) else MismatchSpec.parse(mismatch or [])
     check_filter(filter, scenario.system, filter_params)
@@ -66,7 +69,7 @@ def run_rollout(
         "mismatch_values": world.sample.to_dict(),
     }
     filt = make_filter(filter, world, **dict(filter_params or {}))
-    rollout = execute(world, the_plan, filt, horizon=horizon, info=info)
+    rollout = execute(world, the_plan, filt, horizon=horizon, info=info, wall_limit=wall_limit)
     return RolloutRun(rollout, world, the_plan)
 
 
