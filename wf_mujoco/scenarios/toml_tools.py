@@ -23,13 +23,19 @@ class TomlSource:
         self.origin = origin
 
     def parse(self) -> dict[str, Any]:
-        """Parse the document; malformed TOML raises ConfigError with tomllib's position."""
+        """Parse the document; malformed TOML raises ConfigError with tomllib's position, an
+        integer beyond 64 bits (which TOML requires be refused, and tomllib keeps) one
+        naming its key."""
         try:
-            return tomllib.loads(self.text)
+            doc = tomllib.loads(self.text)
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(
                 f"malformed TOML ({exc}); fix the syntax at that line", source=self.origin
             ) from None
+        key = _wide_integer(doc, "")
+        if key is not None:
+            raise self.error(key, "an integer beyond 64 bits (±9.2e18); give a smaller number")
+        return doc
 
     def where(self, dotted_key: str) -> str:
         """``origin:line`` of the key ``a.b.c`` (best effort: the origin alone if not found)."""
@@ -39,6 +45,18 @@ class TomlSource:
     def error(self, key: str, message: str) -> ConfigError:
         """A ConfigError located at ``key``."""
         return ConfigError(message, source=self.where(key), key=key)
+
+
+def _wide_integer(value: Any, key: str) -> str | None:
+    """The dotted key of the first integer of ``value`` outside [-2**63, 2**63), else None."""
+    if isinstance(value, int) and not -(2**63) <= value < 2**63:
+        return key or "?"
+    if isinstance(value, dict | list):
+        for k, v in value.items() if isinstance(value, dict) else enumerate(value):
+            found = _wide_integer(v, f"{key}.{k}" if key else str(k))
+            if found is not None:
+                return found
+    return None
 
 
 def _line_of(text: str, dotted_key: str) -> int | None:

@@ -91,7 +91,10 @@ def real_param(
     The value must be finite and lie in the interval from ``low`` to ``high`` (open or
     closed at each end as flagged).
     """
-    ok = not isinstance(value, bool) and isinstance(value, Real) and math.isfinite(value)
+    try:
+        ok = not isinstance(value, bool) and isinstance(value, Real) and math.isfinite(value)
+    except OverflowError:  # an int beyond the floats
+        ok = False
     if ok:
         v = float(value)
         ok = (v > low if low_open else v >= low) and (v < high if high_open else v <= high)
