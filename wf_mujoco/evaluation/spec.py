@@ -125,6 +125,7 @@ from wf_mujoco.assembly.cells import mismatch_applies
 from wf_mujoco.errors import ConfigError, UnknownNameError, read_text_file
 from wf_mujoco.evaluation.records import METRICS, SuiteScenario, cell_key
 from wf_mujoco.evaluation.suite_scenarios import is_scenario_path, scenario_sources
+from wf_mujoco.scenarios.loader import check_horizon
 from wf_mujoco.scenarios.toml_tools import (
     TomlSource,
     as_float,
@@ -432,7 +433,13 @@ def _check_combinations(spec: SuiteSpec, src: TomlSource) -> None:
     every cell come once and the rollouts stay bounded: say which is not, and why."""
     cells = 0
     for sc_name in spec.scenarios:
-        system = spec.scenario(sc_name).system
+        scenario = spec.scenario(sc_name)
+        system = scenario.system
+        if spec.horizon is not None:  # whole control periods of this scenario, bounded
+            try:
+                check_horizon(spec.horizon, scenario.true_world.control_period)
+            except ConfigError as exc:
+                raise src.error("horizon", f"scenario {sc_name!r}: {exc.detail}") from None
         for i, plan in enumerate(spec.plans):
             try:
                 entry = check_plan(plan.name, system, plan.params)
