@@ -18,6 +18,7 @@ import numpy as np
 
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.geometry import CollisionChecker, GoalRegion, Workspace
+from wf_mujoco.scenarios.limits import check_timing
 from wf_mujoco.systems import System
 
 STATE_READERS = ("qpos", "qvel", "yaw")
@@ -194,10 +195,8 @@ class TrueWorldSettings:
     adapter: AdapterSpec | None = None
 
     def __post_init__(self) -> None:
-        for name in ("physics_dt", "control_period", "horizon"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ConfigError(f"{name} must be a positive number of seconds, got {value}")
+        # The ranges of wf_mujoco.scenarios.limits, for settings built in code too.
+        check_timing(self.physics_dt, self.control_period, self.horizon)
         ratio = self.control_period / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
             raise ConfigError(
