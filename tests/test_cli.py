@@ -161,3 +161,80 @@ def test_plan_and_filter_parameters_from_the_command_line(capsys):
     assert "plan 'pd' has no parameter 'gain'; accepted parameters: kd, kp, lookahead, speed" in err
     assert cli.main(["rollout", "bug-trap", "--plan-param", "kp"]) == 2
     assert "write KEY=VALUE" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ ordinary mistakes
+
+
+def _one_error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and "\n" not in err, err
+    assert err.startswith("wf-mujoco: error:"), err
+    return err
+
+
+def test_a_file_os_error_is_one_line_naming_the_path(monkeypatch, capsys):
+    def export(args):
+        open("/proc/wf-mujoco-missing/x.csv", "w")
+
+    monkeypatch.setattr(cli, "_suite_export", export)
+    assert cli.main(["suite", "export", "r.db", "--csv", "/proc/wf-mujoco-missing/x.csv"]) == 2
+    err = _one_error_line(capsys)
+    assert "cannot write /proc/wf-mujoco-missing/x.csv: no such directory" in err
+    assert "create it or choose another path" in err
+
+
+def test_a_non_utf8_scenario_is_a_config_error_for_the_api_too(tmp_path):
+    from wf_mujoco.errors import ConfigError
+
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(b'name = "caf\xe9"\n')
+    with pytest.raises(ConfigError, match=r"latin1.toml:1: .*byte 0xe9 at position 11"):
+        scenarios.load(path)
+
+
+def test_a_bug_keeps_its_traceback_and_says_so(monkeypatch, capsys):
+    def broken(args):
+        raise TypeError("a bug")
+
+    monkeypatch.setattr(cli, "_scenarios_list", broken)
+    assert cli.main(["scenarios", "list"]) == 70
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "TypeError: a bug" in err
+    assert err.strip().splitlines()[-1].startswith("wf-mujoco: internal error: TypeError")
+
+
+def test_debug_re_raises(monkeypatch):
+    with pytest.raises(Exception, match="unknown scenario"):
+        cli.main(["--debug", "scenarios", "show", "nowhere"])
+    monkeypatch.setenv("WF_MUJOCO_DEBUG", "1")
+    with pytest.raises(Exception, match="unknown scenario"):
+        cli.main(["scenarios", "show", "nowhere"])
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["rollout", "open-field", "--seed", "-1"], "a seed is 0 to"),
+        (["rollout", "open-field", "--seed", str(2**63)], "a seed is 0 to"),
+        (["gap", "open-field", "--seed", "x"], "not a whole number"),
+        (["render", "open-field", "--fps", "0", "--out", "v.mp4"], "finite number > 0"),
+        (["render", "open-field", "--fps", "nan", "--out", "v.mp4"], "finite number > 0"),
+    ],
+)
+def test_argument_ranges(args, match, capsys):
+    with pytest.raises(SystemExit) as info:
+        cli.main(args)
+    assert info.value.code == 2
+    assert match in capsys.readouterr().err
+
+
+def test_seed_bounds():
+    assert cli.seed_argument("0") == 0 and cli.seed_argument(str(2**63 - 1)) == 2**63 - 1
+    assert cli.positive_float("0.5") == 0.5
+
+
+def test_scenarios_show_refuses_an_unknown_figure_suffix(tmp_path, capsys):
+    assert cli.main(["scenarios", "show", "open-field", "--out", str(tmp_path / "x.xyz")]) == 2
+    assert "got '.xyz'" in _one_error_line(capsys)
+    assert list(tmp_path.iterdir()) == []
