@@ -72,9 +72,9 @@ keys = st.one_of(
     st.text(min_size=0, max_size=12),
     st.text(alphabet="ab.-_ ", min_size=1, max_size=200),
 )
-HUGE = 1e100
-"""The largest finite magnitude drawn: beyond about 1e150 the geometry's products overflow
-(see test_huge_coordinates_overflow_in_the_geometry)."""
+HUGE = 1e300
+"""The largest finite magnitude drawn (the geometry refuses coordinates beyond ±1e6 m:
+test_huge_coordinates_are_one_line)."""
 floats = st.one_of(
     st.floats(min_value=-HUGE, max_value=HUGE),
     st.sampled_from([math.nan, math.inf, -math.inf, 0.0, -0.0, 1e-320, 5e-324, HUGE, -HUGE]),
@@ -265,27 +265,21 @@ def test_the_writer_round_trips_the_library():
     assert back["k"][:4] == odd["k"][:4] and back["k"][5:] == odd["k"][5:]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=RuntimeWarning,
-    reason="known: obstacle coordinates near 1e200 overflow in wf_mujoco.geometry "
-    "(_kernels.py: squares and products) instead of a stated range in the loader",
-)
 @pytest.mark.parametrize(
     "obstacle",
     [
         {"kind": "disc", "center": [5.0, 5.0], "radius": 1e200},
         {"kind": "box", "center": [5.0, 5.0], "size": [1e200, 1.0]},
+        {"kind": "polygon", "vertices": [[0.0, 0.0], [1e7, 0.0], [0.0, 1.0]]},
     ],
-    ids=["disc", "box"],
+    ids=["disc", "box", "polygon"],
 )
-def test_huge_coordinates_overflow_in_the_geometry(obstacle, empty_dir):
+def test_huge_coordinates_are_one_line(obstacle, empty_dir):
+    """Beyond ±1e6 m the geometry's squares could overflow: a stated range instead."""
     doc = json.loads(json.dumps(SCENARIO_DOCS[0]))
     doc["obstacles"].append(obstacle)
-    try:
+    with pytest.raises(WfError, match=r"beyond the geometry's range of ±1e\+06 m"):
         load_text(toml_text(doc), origin="fuzz.toml", base_dir=empty_dir)
-    except WfError:
-        pass
 
 
 def test_integers_beyond_64_bits_are_one_line():

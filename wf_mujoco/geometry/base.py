@@ -141,19 +141,34 @@ def as_states(states: object, min_dim: int, name: str = "states") -> np.ndarray:
     return arr
 
 
+MAX_COORDINATE = 1e6
+"""The largest coordinate or length [m] of the geometry: 1,000 km, far beyond any robot's
+world, and small enough that the checks' squares and products cannot overflow."""
+
+
+def check_coordinates(arr: np.ndarray, name: str) -> None:
+    """ConfigError naming ``name`` unless every entry of ``arr`` is within ±MAX_COORDINATE."""
+    if arr.size and float(np.abs(arr).max()) > MAX_COORDINATE:
+        raise ConfigError(
+            f"{name} holds {float(np.abs(arr).max()):g} m, beyond the geometry's range of "
+            f"±{MAX_COORDINATE:g} m; give coordinates and sizes in metres within it"
+        )
+
+
 def as_point(value: object, name: str) -> tuple[float, float]:
-    """A finite 2-vector as a tuple, or ConfigError naming ``name``."""
+    """A finite 2-vector within ±MAX_COORDINATE as a tuple, or ConfigError naming ``name``."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         arr = np.array([np.nan])
     if arr.shape != (2,) or not np.isfinite(arr).all():
         raise ConfigError(f"{name} must be two finite numbers (x, y) in metres; got {value!r}")
+    check_coordinates(arr, name)
     return float(arr[0]), float(arr[1])
 
 
 def as_positive(value: object, name: str, *, allow_zero: bool = False) -> float:
-    """A finite positive (or non-negative) float, or ConfigError naming ``name``."""
+    """A finite positive (or non-negative) float within MAX_COORDINATE, or ConfigError."""
     try:
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -162,4 +177,5 @@ def as_positive(value: object, name: str, *, allow_zero: bool = False) -> float:
     if not ok:
         need = "a finite number >= 0" if allow_zero else "a finite number > 0"
         raise ConfigError(f"{name} must be {need} (metres); got {value!r}")
+    check_coordinates(np.array([v]), name)
     return v

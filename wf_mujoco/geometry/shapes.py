@@ -20,7 +20,7 @@ import numpy as np
 import shapely
 
 from wf_mujoco.errors import ConfigError
-from wf_mujoco.geometry.base import Obstacle, as_point, as_positive
+from wf_mujoco.geometry.base import Obstacle, as_point, as_positive, check_coordinates
 
 __all__ = ["MAX_PIECE_VERTICES", "MAX_VERTICES", "Box", "Disc", "Polygon", "Workspace"]
 
@@ -159,6 +159,7 @@ class Polygon(Obstacle):
                 f"Polygon.vertices must be a (V, 2) list of finite (x, y) pairs; got "
                 f"{self.vertices!r:.80}"
             )
+        check_coordinates(v, "Polygon.vertices")
         if len(v) > MAX_VERTICES:
             raise ConfigError(_too_many(len(v), "Polygon.vertices holds"))
         if len(v) > 1 and (v[0] == v[-1]).all():
@@ -335,6 +336,7 @@ class Workspace:
                 "Workspace.bounds must be four finite numbers (xmin, ymin, xmax, ymax) with "
                 f"xmin < xmax and ymin < ymax, in metres; got {self.bounds!r}"
             )
+        check_coordinates(b, "Workspace.bounds")
         object.__setattr__(self, "bounds", tuple(float(x) for x in b))
         obstacles = tuple(self.obstacles)
         for i, ob in enumerate(obstacles):
