@@ -69,10 +69,24 @@ def check_dt(dt: Any) -> float:
     return float(dt)
 
 
+MAX_SUBSTEPS = 10_000
+"""The most integrator substeps of one step (RK4 stages per Δt)."""
+
+MAX_PARAM = 1e6
+"""The largest magnitude of a real system parameter (m, m/s, kg, N, ...) unless a
+tighter range is stated: far beyond any robot, small enough to keep f's arithmetic finite."""
+
+
 def check_substeps(substeps: Any) -> int:
-    """Return ``substeps`` as an int, or raise ConfigError unless it is an integer ≥ 1."""
-    if isinstance(substeps, bool) or not isinstance(substeps, Integral) or substeps < 1:
-        raise ConfigError(f"substeps={substeps!r} is invalid; choose an integer substeps >= 1")
+    """Return ``substeps`` as an int, or raise ConfigError unless it is in [1, MAX_SUBSTEPS]."""
+    if (
+        isinstance(substeps, bool)
+        or not isinstance(substeps, Integral)
+        or not 1 <= substeps <= MAX_SUBSTEPS
+    ):
+        raise ConfigError(
+            f"substeps={substeps!r} is invalid; choose an integer 1 <= substeps <= {MAX_SUBSTEPS}"
+        )
     return int(substeps)
 
 
@@ -80,16 +94,16 @@ def real_param(
     name: str,
     value: Any,
     *,
-    low: float = -math.inf,
-    high: float = math.inf,
+    low: float = -MAX_PARAM,
+    high: float = MAX_PARAM,
     low_open: bool = True,
-    high_open: bool = True,
+    high_open: bool = False,
     unit: str = "",
 ) -> float:
     """Return a real parameter as a float, or raise ConfigError naming it and its range.
 
     The value must be finite and lie in the interval from ``low`` to ``high`` (open or
-    closed at each end as flagged).
+    closed at each end as flagged); by default (−MAX_PARAM, MAX_PARAM].
     """
     try:
         ok = not isinstance(value, bool) and isinstance(value, Real) and math.isfinite(value)
@@ -107,10 +121,13 @@ def real_param(
     return v
 
 
-def int_param(name: str, value: Any, *, minimum: int) -> int:
-    """Return an integer parameter, or raise ConfigError unless it is an integer ≥ minimum."""
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < minimum:
-        raise ConfigError(f"{name}={value!r} is invalid; choose an integer {name} >= {minimum}")
+def int_param(name: str, value: Any, *, minimum: int, maximum: int) -> int:
+    """Return an integer parameter, or raise ConfigError unless minimum ≤ it ≤ maximum."""
+    integer = not isinstance(value, bool) and isinstance(value, Integral)
+    if not integer or not minimum <= value <= maximum:
+        raise ConfigError(
+            f"{name}={value!r} is invalid; choose an integer {minimum} <= {name} <= {maximum}"
+        )
     return int(value)
 
 

@@ -32,7 +32,7 @@ class DoubleIntegrator(System):
     has_exact_step = True
 
     def __init__(self, dim: int = 2, accel_max: float = 1.0, speed_max: float = float("inf")):
-        self.dim = int_param("dim", dim, minimum=1)
+        self.dim = int_param("dim", dim, minimum=1, maximum=3)
         self.accel_max = real_param("accel_max", accel_max, low=0.0, unit="m/s²")
         self.speed_max = (
             float("inf")

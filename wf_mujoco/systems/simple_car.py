@@ -17,7 +17,9 @@ def car_params(wheelbase: Any, phi_max: Any, speed_min: Any, speed_max: Any) -> 
     """Validate the car-like parameters (m, rad, m/s) and return them as floats."""
     params = {
         "wheelbase": real_param("wheelbase", wheelbase, low=0.0, unit="m"),
-        "phi_max": real_param("phi_max", phi_max, low=0.0, high=math.pi / 2, unit="rad"),
+        "phi_max": real_param(
+            "phi_max", phi_max, low=0.0, high=math.pi / 2, high_open=True, unit="rad"
+        ),
         "speed_min": real_param("speed_min", speed_min, unit="m/s"),
         "speed_max": real_param("speed_max", speed_max, unit="m/s"),
     }

@@ -45,7 +45,7 @@ class CarTrailers(System):
         speed_min: float = -1.0,
         speed_max: float = 1.0,
     ):
-        k = int_param("num_trailers", num_trailers, minimum=1)
+        k = int_param("num_trailers", num_trailers, minimum=1, maximum=10)
         if hitch_lengths is None:
             hitch_lengths = (1.0,) * k
         if isinstance(hitch_lengths, str | bytes) or not isinstance(hitch_lengths, Sequence):
