@@ -17,6 +17,12 @@ from wf_mujoco.errors import ConfigError, unknown_keys
 __all__ = ["SensorSuite"]
 
 
+MAX_RAYS = 1024
+"""The most rangefinder rays in a ring: each is a MuJoCo sensor read every physics step."""
+MAX_RANGE = 1e6
+"""The longest rangefinder range [m], the geometry's coordinate range."""
+
+
 @dataclass(frozen=True)
 class SensorSuite:
     """Which sensors the robot carries, all at site ``imu`` of body ``base``.
@@ -74,19 +80,20 @@ class SensorSuite:
             )
         object.__setattr__(self, "encoders", enc)
         k = self.rangefinders
-        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 0 <= k <= MAX_RAYS:
             raise ConfigError(
-                f"must be a whole number ≥ 0, got {k!r}; e.g. rangefinders = 8",
+                f"must be a whole number in [0, {MAX_RAYS}], got {k!r}; e.g. rangefinders = 8",
                 key="sensors.rangefinders",
             )
         object.__setattr__(self, "rangefinders", int(k))
         for name, low, strict in (("range_max", 0.0, True), ("range_start", 0.0, False)):
             v = getattr(self, name)
             ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            if not ok or v < low or (strict and v == low):
+            if not ok or v < low or (strict and v == low) or v > MAX_RANGE:
                 rel = ">" if strict else "≥"
                 raise ConfigError(
-                    f"must be a finite number {rel} 0 (m), got {v!r}", key=f"sensors.{name}"
+                    f"must be a finite number {rel} 0 and ≤ {MAX_RANGE:g} (m), got {v!r}",
+                    key=f"sensors.{name}",
                 )
             object.__setattr__(self, name, float(v))
         if self.range_start >= self.range_max:
