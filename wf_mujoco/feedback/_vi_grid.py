@@ -22,6 +22,10 @@ from wf_mujoco.errors import ConfigError
 SNAP = 1e-9
 
 
+MAX_GRID_POINTS = 10_000_000
+"""The most points of a value-iteration grid: its matrices take about 2 GB per million."""
+
+
 @dataclass(frozen=True)
 class Grid:
     """A regular grid over the box [lower, upper] of X, periodic along flagged axes.
@@ -61,6 +65,12 @@ class Grid:
             raise ConfigError(
                 f"Grid: need lower < upper and shape >= 2 on every axis, got lower={lower}, "
                 f"upper={upper}, shape={shape}; widen the box or add points"
+            )
+        if math.prod(shape) > MAX_GRID_POINTS:
+            raise ConfigError(
+                f"Grid: shape {shape} has {math.prod(shape):,} points, more than "
+                f"{MAX_GRID_POINTS:,} (value iteration keeps a sparse row per point and "
+                "action, about 2 GB per million points); use fewer points per axis"
             )
         for name, arr in (("lower", lower), ("upper", upper), ("periodic", periodic)):
             arr.setflags(write=False)

@@ -27,6 +27,7 @@ from wf_mujoco.angles import wrap_angle
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback.base import Plan
 from wf_mujoco.geometry import Workspace
+from wf_mujoco.geometry.base import grid_axis_cells
 
 __all__ = [
     "CostToGo",
@@ -218,8 +219,7 @@ class FastMarchingCostToGo(CostToGo):
         self, workspace: Workspace, goal_xy, resolution: float, radius: float = 0.0
     ) -> None:
         super().__init__(workspace, goal_xy, radius)
-        if not resolution > 0:
-            raise ConfigError(f"resolution must be > 0 metres; got {resolution}")
+        grid_axis_cells(workspace.bounds, float(resolution))
         self.resolution = h = float(resolution)
         xmin, ymin, xmax, ymax = workspace.bounds
         self.xs = np.arange(xmin + h / 2, xmax, h)

@@ -9,6 +9,7 @@ disc parts (:class:`FootprintParts`). Lengths are in metres, angles in radians.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -144,6 +145,26 @@ def as_states(states: object, min_dim: int, name: str = "states") -> np.ndarray:
 MAX_COORDINATE = 1e6
 """The largest coordinate or length [m] of the geometry: 1,000 km, far beyond any robot's
 world, and small enough that the checks' squares and products cannot overflow."""
+
+
+MAX_GRID_CELLS = 20_000_000
+"""The most cells of a planar grid over a workspace (occupancy grids, fast marching): a
+few hundred MB per array, whatever the resolution asked."""
+
+
+def grid_axis_cells(bounds: tuple[float, float, float, float], resolution: float) -> int:
+    """Cells of a grid of side ``resolution`` [m] over ``bounds``, or ConfigError if more
+    than MAX_GRID_CELLS (checked before anything is allocated)."""
+    xmin, ymin, xmax, ymax = bounds
+    if not (np.isfinite(resolution) and resolution > 0):
+        raise ConfigError(f"resolution must be a finite number > 0 (metres); got {resolution}")
+    cells = math.ceil((xmax - xmin) / resolution) * math.ceil((ymax - ymin) / resolution)
+    if cells > MAX_GRID_CELLS:
+        raise ConfigError(
+            f"a grid of {resolution:g} m cells over the workspace has {cells:,} cells, more "
+            f"than {MAX_GRID_CELLS:,}; choose a coarser resolution"
+        )
+    return cells
 
 
 def check_coordinates(arr: np.ndarray, name: str) -> None:

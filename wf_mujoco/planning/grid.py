@@ -15,6 +15,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from wf_mujoco.errors import InfeasibleProblemError
 from wf_mujoco.geometry import CollisionChecker, DiscFootprint
+from wf_mujoco.geometry.base import grid_axis_cells
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,7 @@ def grid_path(
     xmin, ymin, xmax, ymax = ws.bounds
     res = resolution or max(xmax - xmin, ymax - ymin) / 120.0
     radius = clearance_radius if clearance_radius is not None else half_width(scenario) * 1.05
+    grid_axis_cells(ws.bounds, res)
     checker = CollisionChecker(ws, DiscFootprint(radius), (0, 1))
     xs = np.arange(xmin + res / 2, xmax, res)
     ys = np.arange(ymin + res / 2, ymax, res)
