@@ -183,7 +183,7 @@ def _parser() -> argparse.ArgumentParser:
     srun.add_argument("--no-progress", action="store_true")
     srun.add_argument(
         "--worker-timeout",
-        type=_positive_seconds,
+        type=positive_float,
         default=60.0,
         metavar="S",
         help="Dask: stop after S seconds without a worker (default: 60)",
@@ -375,17 +375,6 @@ def _at_least_one(text: str) -> int:
         value = 0
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a whole number ≥ 1, got {text!r}")
-    return value
-
-
-def _positive_seconds(text: str) -> float:
-    """An argparse type: a finite number of seconds > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a number of seconds > 0, got {text!r}")
     return value
 
 

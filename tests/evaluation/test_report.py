@@ -22,6 +22,7 @@ from wf_mujoco.evaluation.report import (
     write_report,
 )
 from wf_mujoco.evaluation.stats import summarize
+from wf_mujoco.planning.ompl_log import read_with_ompl
 
 PLANS = ("tracker", "open-loop")
 MAGNITUDES = (0.0, 0.2, 0.4)
@@ -224,14 +225,11 @@ def read_benchmark_log(path) -> dict:
     ``ompl_benchmark_statistics.py`` runs) into sqlite, with the views it computes,
     returned as the experiment, the enums and each planner's settings, column types
     and runs."""
-    tools = pytest.importorskip("ompl.tools", reason="ompl is not installed (pip install ompl)")
+    pytest.importorskip("ompl.tools", reason="ompl is not installed (pip install ompl)")
     db = Path(path).with_suffix(".db")
     db.unlink(missing_ok=True)
-    tools.readBenchmarkLog(str(db), [str(path)], False)
-    tools.computeViews(str(db), False)
+    read_with_ompl(path, db)  # every view OMPL computes is queried there
     c = sqlite3.connect(db).cursor()
-    for view in ("bestPlannerConfigsPerExperiment", "bestPlannerConfigs"):
-        c.execute(f"SELECT * FROM {view}").fetchall()  # every view OMPL computes works
     c.execute("SELECT * FROM experiments")
     experiment = dict(zip([d[0] for d in c.description], c.fetchone(), strict=True))
     enums: dict[str, list[str]] = {}

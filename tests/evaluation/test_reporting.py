@@ -18,6 +18,7 @@ from wf_mujoco.evaluation.resim import resimulate
 from wf_mujoco.evaluation.runner import run_suite
 from wf_mujoco.evaluation.spec import load_suite_text
 from wf_mujoco.evaluation.store import ResultStore
+from wf_mujoco.planning.ompl_log import read_with_ompl
 
 SUITE = """\
 name = "rep"
@@ -37,32 +38,14 @@ distribution = "uniform"
 magnitudes = [0.5]
 """
 
-PLANNER_ARENA_TABLES = ("experiments", "plannerConfigs", "enums", "runs", "progress")
-"""The tables Planner Arena's ``load_database`` reads whole."""
-
-
-@pytest.fixture(scope="module")
-def suite_db(tmp_path_factory):
-    db = tmp_path_factory.mktemp("suite") / "r.db"
-    run_suite(load_suite_text(SUITE, origin="rep.toml"), db, progress=False)
-    return db
-
 
 def planner_arena(log: Path) -> tuple[sqlite3.Connection, dict[str, list[sqlite3.Row]]]:
-    """``log`` read into a database by OMPL's own parser, with the views it computes;
-    returns the database and the rows of every view and Planner Arena table."""
-    tools = pytest.importorskip("ompl.tools", reason="ompl is not installed (pip install ompl)")
-    db = log.with_suffix(".db")
-    tools.readBenchmarkLog(str(db), [str(log)], False)
-    tools.computeViews(str(db), False)
-    conn = sqlite3.connect(db)
-    conn.row_factory = sqlite3.Row
-    views = [n for (n,) in conn.execute("SELECT name FROM sqlite_master WHERE type = 'view'")]
-    assert set(views) == {"bestPlannerConfigsPerExperiment", "bestPlannerConfigs"}
-    return conn, {
-        name: conn.execute(f"SELECT * FROM {name}").fetchall()
-        for name in (*views, *PLANNER_ARENA_TABLES)
-    }
+    """``log`` read by OMPL's own parser, with the views it computes (skip without ompl)."""
+    pytest.importorskip("ompl.tools", reason="ompl is not installed (pip install ompl)")
+    conn, got = read_with_ompl(log)
+    views = {n for (n,) in conn.execute("SELECT name FROM sqlite_master WHERE type = 'view'")}
+    assert views == {"bestPlannerConfigsPerExperiment", "bestPlannerConfigs"}
+    return conn, got
 
 
 def test_worst_rollouts_reproduce_and_the_report_is_written(suite_db, tmp_path):

@@ -22,6 +22,7 @@ from wf_mujoco.planning.ompl_log import (
     ompl_value,
     planner_block,
     property_value,
+    read_with_ompl,
     run_record,
     sql_name,
     sql_type,
@@ -46,25 +47,13 @@ def bench():
     return _load(ROOT / "scripts" / "bench_planning.py", "bench_planning")
 
 
-PLANNER_ARENA_TABLES = ("experiments", "plannerConfigs", "enums", "runs", "progress")
-"""The tables Planner Arena's ``load_database`` reads whole."""
-
-
 def planner_arena(log: Path) -> tuple[sqlite3.Connection, dict[str, list[sqlite3.Row]]]:
-    """``log`` read into a database by OMPL's own parser, with the views it computes;
-    returns the database and the rows of every view and Planner Arena table."""
-    tools = pytest.importorskip("ompl.tools", reason="ompl is not installed (pip install ompl)")
-    db = log.with_suffix(".db")
-    tools.readBenchmarkLog(str(db), [str(log)], False)
-    tools.computeViews(str(db), False)
-    conn = sqlite3.connect(db)
-    conn.row_factory = sqlite3.Row
-    views = [n for (n,) in conn.execute("SELECT name FROM sqlite_master WHERE type = 'view'")]
-    assert set(views) == {"bestPlannerConfigsPerExperiment", "bestPlannerConfigs"}
-    return conn, {
-        name: conn.execute(f"SELECT * FROM {name}").fetchall()
-        for name in (*views, *PLANNER_ARENA_TABLES)
-    }
+    """``log`` read by OMPL's own parser, with the views it computes (skip without ompl)."""
+    pytest.importorskip("ompl.tools", reason="ompl is not installed (pip install ompl)")
+    conn, got = read_with_ompl(log)
+    views = {n for (n,) in conn.execute("SELECT name FROM sqlite_master WHERE type = 'view'")}
+    assert views == {"bestPlannerConfigsPerExperiment", "bestPlannerConfigs"}
+    return conn, got
 
 
 def check_planning_log(

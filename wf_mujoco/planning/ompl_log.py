@@ -24,6 +24,7 @@ import os
 import platform
 import re
 import socket
+import sqlite3
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -34,6 +35,7 @@ from wf_mujoco.planning.base import STATUSES, Solution
 
 __all__ = [
     "OMPL_EXPERIMENT_COLUMNS",
+    "PLANNER_ARENA_TABLES",
     "RUN_PROPERTIES",
     "cpu_info",
     "experiment_properties",
@@ -41,6 +43,7 @@ __all__ = [
     "ompl_value",
     "planner_block",
     "property_value",
+    "read_with_ompl",
     "run_record",
     "save_log",
     "sql_name",
@@ -372,3 +375,31 @@ def _value(record: Mapping[str, object], prop: str) -> object:
     except (TypeError, ValueError):
         return None
     return x if math.isfinite(x) else None
+
+
+PLANNER_ARENA_TABLES = ("experiments", "plannerConfigs", "enums", "runs", "progress")
+"""The tables Planner Arena's ``load_database`` reads whole."""
+
+
+def read_with_ompl(
+    log: str | Path, db: str | Path | None = None
+) -> tuple[sqlite3.Connection, dict[str, list[sqlite3.Row]]]:
+    """Read ``log`` with OMPL's own parser (``ompl.tools.readBenchmarkLog``, what
+    ``ompl_benchmark_statistics.py`` runs) into the sqlite file ``db`` (default: the log's
+    name with ``.db``; an existing one is added to, as OMPL does), compute OMPL's views
+    (``computeViews``), and return the database
+    and the rows of every view and of :data:`PLANNER_ARENA_TABLES`: the check that a log
+    works in Planner Arena. Needs ompl (``pip install ompl``; ImportError without it).
+    """
+    from ompl import tools
+
+    db = Path(log).with_suffix(".db") if db is None else Path(db)
+    tools.readBenchmarkLog(str(db), [str(log)], False)
+    tools.computeViews(str(db), False)
+    conn = sqlite3.connect(db)
+    conn.row_factory = sqlite3.Row
+    views = [n for (n,) in conn.execute("SELECT name FROM sqlite_master WHERE type = 'view'")]
+    return conn, {
+        name: conn.execute(f"SELECT * FROM {name}").fetchall()
+        for name in (*views, *PLANNER_ARENA_TABLES)
+    }
