@@ -39,6 +39,13 @@ magnitudes = [0.5]
 """
 
 
+@pytest.fixture(scope="module")
+def suite_db(tmp_path_factory):
+    db = tmp_path_factory.mktemp("suite") / "r.db"
+    run_suite(load_suite_text(SUITE, origin="rep.toml"), db, progress=False)
+    return db
+
+
 def planner_arena(log: Path) -> tuple[sqlite3.Connection, dict[str, list[sqlite3.Row]]]:
     """``log`` read by OMPL's own parser, with the views it computes (skip without ompl)."""
     pytest.importorskip("ompl.tools", reason="ompl is not installed (pip install ompl)")
