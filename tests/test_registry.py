@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import textwrap
 
@@ -14,6 +15,7 @@ from wf_mujoco.registry import (
     is_reference,
     missing_requirements,
     resolve_reference,
+    value_problem,
 )
 
 
@@ -162,3 +164,38 @@ def test_builtins_are_registered_on_first_use():
     assert calls == []
     assert reg.names() == ["late"] and reg.names() == ["late"]
     assert calls == [1]
+
+
+@pytest.mark.parametrize(
+    ("default", "value", "problem"),
+    [
+        (1.0, 2, ""),
+        (1.0, "far", "must be a number"),
+        (1.0, True, "must be a number"),
+        (1.0, math.nan, "must be a finite number"),
+        (1.0, -math.inf, "must be a finite number"),
+        (1.0, math.inf, ""),  # a limit lifted (budget = inf)
+        (0.0, math.inf, "must be a finite number"),
+        (1.0, 1e300, "must lie within ±1e+06"),
+        (1.0, -0.5, "must not be negative"),
+        (0.0, -0.5, ""),  # a default of 0 or below says nothing of the sign
+        (-1.0, -0.5, ""),
+        (8, 8.0, ""),
+        (8, 8.5, "must be a whole number"),
+        (True, 1, "must be true or false"),
+        ("a", 1, "must be a string"),
+        (None, "anything", ""),  # no default: the factory checks it
+        ([1, 2], "x", ""),
+    ],
+)
+def test_value_problem_states_the_rule(default, value, problem):
+    assert value_problem(default, value) == problem
+
+
+def test_a_negative_length_is_refused_before_building():
+    reg = Registry("plan")
+    built = []
+    reg.register("p", lambda *, lookahead=1.0: built.append(lookahead))
+    with pytest.raises(ConfigError, match=r"'lookahead' must not be negative \(default 1.0\)"):
+        reg.check("p", {"lookahead": -1.0})
+    assert built == []

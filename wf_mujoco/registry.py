@@ -182,6 +182,42 @@ def missing_requirements(requires: Iterable[str], tags: Iterable[str]) -> list[s
     return [r for r in requires if not _requirement_holds(r, have)]
 
 
+MAX_PARAM = 1e6
+"""The largest magnitude of a number parameter (gains, lengths, times, counts)."""
+
+
+def value_problem(default: Any, value: Any) -> str:
+    """What is wrong with ``value`` for a parameter whose default is ``default``, or "".
+
+    The rule every parameter of every registry follows, so a value is refused when the
+    spec or the command line is read, not when every rollout fails: a value has its
+    default's kind (true/false, a number, a string); a number is finite and within
+    ±:data:`MAX_PARAM` (or +∞ where the default is positive: a limit lifted, as
+    ``budget = inf`` for no wall-clock limit); it is not negative where the
+    default is positive (lengths, gains, times, counts); and it is a whole number where
+    the default is an integer. Parameters without a default, or whose default is None,
+    a list or a table, are checked by their factory when it is built.
+    """
+    if isinstance(default, bool):
+        return "" if isinstance(value, bool) else "must be true or false"
+    if isinstance(default, int | float):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return "must be a number"
+        lifted = value == float("inf") and default > 0  # a limit lifted: budget = inf
+        if value != value or (abs(value) == float("inf") and not lifted):
+            return "must be a finite number"
+        if abs(value) > MAX_PARAM and abs(value) != float("inf"):
+            return f"must lie within ±{MAX_PARAM:g}"
+        if default > 0 and value < 0:
+            return "must not be negative"
+        if isinstance(default, int) and not float(value).is_integer():
+            return "must be a whole number"
+        return ""
+    if isinstance(default, str):
+        return "" if isinstance(value, str) else "must be a string"
+    return ""
+
+
 @dataclass(frozen=True)
 class Entry:
     """One registered name.
@@ -226,7 +262,8 @@ class Entry:
         return dict(found), open_
 
     def check(self, params: Mapping[str, Any], kind: str) -> None:
-        """ConfigError naming the accepted parameters for an unknown or missing one."""
+        """ConfigError naming the accepted parameters for an unknown or missing one, or
+        the rule (:func:`value_problem`) a value breaks."""
         accepted, open_ = self.parameters()
         listed = ", ".join(sorted(accepted)) or "(none)"
         if not open_:
@@ -241,6 +278,13 @@ class Entry:
                 raise ConfigError(
                     f"{kind} {self.name!r} needs the parameter {key!r}; "
                     f"accepted parameters: {listed}"
+                )
+        for key, value in params.items():
+            problem = value_problem(accepted.get(key), value)
+            if problem:
+                raise ConfigError(
+                    f"{kind} {self.name!r}: parameter {key!r} {problem} (default "
+                    f"{accepted[key]!r}), got {value!r}"
                 )
 
     def missing(self, tags: Iterable[str]) -> list[str]:

@@ -113,7 +113,15 @@ def test_cells_seeds_and_skipped_sweeps():
         ),
         (
             ('name = "tracker"\n', 'name = "tracker"\nparams = { speed = nan }\n'),
-            ["'speed' must be a number"],
+            ["'speed' must be a finite number (default 0.5), got nan"],
+        ),
+        (
+            ('name = "tracker"\n', 'name = "tracker"\nparams = { lookahead = -1.0 }\n'),
+            ["plans.0", "'lookahead' must not be negative (default 1.0), got -1.0"],
+        ),
+        (
+            ('name = "tracker"\n', 'name = "tracker"\nparams = { speed = 1e300 }\n'),
+            ["plans.0", "'speed' must lie within ±1e+06 (default 0.5), got 1e+300"],
         ),
     ],
 )

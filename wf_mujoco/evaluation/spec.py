@@ -98,7 +98,6 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
 import os
 import tomllib
 import zlib
@@ -442,8 +441,7 @@ def _check_combinations(spec: SuiteSpec, src: TomlSource) -> None:
                 raise src.error("horizon", f"scenario {sc_name!r}: {exc.detail}") from None
         for i, plan in enumerate(spec.plans):
             try:
-                entry = check_plan(plan.name, system, plan.params)
-                _check_param_types(entry, plan.params, "plan")
+                check_plan(plan.name, system, plan.params)  # names, kinds and ranges
             except ConfigError as exc:
                 raise src.error(f"plans.{i}", f"scenario {sc_name!r}: {exc.detail}") from None
         resolved: dict[str, str] = {}
@@ -486,28 +484,6 @@ def _check_combinations(spec: SuiteSpec, src: TomlSource) -> None:
         if cell.key in seen:  # a safety net: the checks above name the usual causes
             raise src.error("scenarios", f"cell {cell.key!r} comes twice; make the cells differ")
         seen.add(cell.key)
-
-
-def _check_param_types(entry: Any, params: Mapping[str, Any], kind: str) -> None:
-    """ConfigError for a parameter whose value is not of its default's kind (a string where
-    the factory takes a number, a NaN): found now, not when every rollout fails."""
-    defaults, _ = entry.parameters()
-    for key, value in params.items():
-        default = defaults.get(key)
-        if isinstance(default, bool):
-            ok, want = isinstance(value, bool), "true or false"
-        elif isinstance(default, int | float):
-            ok = isinstance(value, int | float) and not isinstance(value, bool)
-            ok, want = ok and not math.isnan(value), "a number"
-        elif isinstance(default, str):
-            ok, want = isinstance(value, str), "a string"
-        else:
-            continue
-        if not ok:
-            raise ConfigError(
-                f"{kind} {entry.name!r}: parameter {key!r} must be {want} (default "
-                f"{default!r}), got {value!r}"
-            )
 
 
 def _no_repeats(values: Any, src: TomlSource, key: str, what: str) -> None:
