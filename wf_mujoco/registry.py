@@ -261,9 +261,9 @@ class Entry:
         found, open_ = self._cache["params"]
         return dict(found), open_
 
-    def check(self, params: Mapping[str, Any], kind: str) -> None:
+    def check(self, params: Mapping[str, Any], kind: str, *, values: bool = True) -> None:
         """ConfigError naming the accepted parameters for an unknown or missing one, or
-        the rule (:func:`value_problem`) a value breaks."""
+        (with ``values``) the rule of :func:`value_problem` a value breaks."""
         accepted, open_ = self.parameters()
         listed = ", ".join(sorted(accepted)) or "(none)"
         if not open_:
@@ -279,7 +279,7 @@ class Entry:
                     f"{kind} {self.name!r} needs the parameter {key!r}; "
                     f"accepted parameters: {listed}"
                 )
-        for key, value in params.items():
+        for key, value in params.items() if values else ():
             problem = value_problem(accepted.get(key), value)
             if problem:
                 raise ConfigError(
@@ -305,6 +305,8 @@ class Registry:
         skip: leading positional arguments of every factory, not parameters.
         builtins: a callable that registers the built-in entries on first use (so the
             registry can live low in the layers and its built-ins higher up).
+        value_rule: check parameter values by :func:`value_problem` before building
+            (off for kinds whose factories state their own ranges: systems, robots).
     """
 
     def __init__(
@@ -314,8 +316,10 @@ class Registry:
         group: str | None = None,
         skip: int = 0,
         builtins: Callable[[], None] | None = None,
+        value_rule: bool = True,
     ):
         self.kind, self.group, self.skip = kind, group, skip
+        self.value_rule = value_rule
         self._entries: dict[str, Entry] = {}
         self._builtins = builtins
         self._points: dict[str, metadata.EntryPoint] | None = None
@@ -465,13 +469,13 @@ class Registry:
     def make(self, name: str, *args: Any, **params: Any) -> Any:
         """Build ``name``: check ``params`` against its signature, then call the factory."""
         entry = self.get(name)
-        entry.check(params, self.kind)
+        entry.check(params, self.kind, values=self.value_rule)
         return entry.factory(*args, **params)
 
     def check(self, name: str, params: Mapping[str, Any] | None = None) -> Entry:
         """The entry of ``name`` after checking ``params`` (nothing is built)."""
         entry = self.get(name)
-        entry.check(params or {}, self.kind)
+        entry.check(params or {}, self.kind, values=self.value_rule)
         return entry
 
     def check_for(

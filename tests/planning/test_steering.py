@@ -175,7 +175,11 @@ def test_invariant_under_rigid_motion(q0, q1, tx, ty, rot):
         c, s = math.cos(rot), math.sin(rot)
         return (c * q[0] - s * q[1] + tx, s * q[0] + c * q[1] + ty, q[2] + rot)
 
-    for dist in (reeds_shepp_distance, dubins_distance):
+    # Dubins lengths jump by a whole turn where q1 passes q0 (just ahead: ~0, just
+    # behind: ~2πr), so a rigid motion's rounding there may flip them: compare Dubins
+    # away from that discontinuity only. Reeds–Shepp is continuous.
+    apart = math.hypot(q1[0] - q0[0], q1[1] - q0[1]) > 1e-6 or tuple(q0) == tuple(q1)
+    for dist in (reeds_shepp_distance, dubins_distance) if apart else (reeds_shepp_distance,):
         assert dist(move(q0), move(q1), 1.1) == pytest.approx(dist(q0, q1, 1.1), abs=1e-8)
 
 

@@ -82,7 +82,7 @@ def _builtins() -> None:
     ROBOTS.register("puck", PUCK, requires=("point-mass", "!thrusters"))
 
 
-ROBOTS = Registry("robot", group="wf_mujoco.robots", builtins=_builtins)
+ROBOTS = Registry("robot", group="wf_mujoco.robots", builtins=_builtins, value_rule=False)
 """The MuJoCo robot templates (:class:`RobotModel`) by name; requirements are the system
 tags the template's builder and adapter need."""
 

@@ -19,7 +19,8 @@ from wf_mujoco.systems.base import TAGS, System
 
 S = TypeVar("S", bound=type[System])
 
-SYSTEMS = Registry("system", group="wf_mujoco.systems")
+# Systems check their own parameters, each against its stated range (systems.base).
+SYSTEMS = Registry("system", group="wf_mujoco.systems", value_rule=False)
 """Every system by name (the built-in ones register on import of :mod:`wf_mujoco.systems`)."""
 
 
@@ -72,7 +73,7 @@ def make(name: str, **params: Any) -> System:
     constructor does not accept (the message lists the accepted ones).
     """
     found = entry(name)
-    found.check(params, "system")
+    found.check(params, "system", values=SYSTEMS.value_rule)
     cls = found.factory
     if "name" not in vars(cls):
         cls.name = name  # a plugin class that did not name itself is called by its reference
