@@ -193,7 +193,7 @@ def test_the_local_cluster_listens_on_loopback_only(
             seen.update(kwargs)
 
         def close(self):
-            pass
+            seen["closed"] = True
 
     class Client:
         def __init__(self, cluster):

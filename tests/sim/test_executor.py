@@ -192,8 +192,7 @@ def test_a_bad_wall_limit_is_an_error(bad):
     with pytest.raises(ConfigError, match="finite number of seconds"):
         execute(ModelWorld(sc), Constant([0.1, 0.0]), PerfectState(), wall_limit=bad)
     with pytest.raises(ConfigError, match="finite number of seconds"):
-        with executor.wall_time_limit(bad):
-            pass
+        executor.wall_time_limit(bad).__enter__()  # the check runs on entering
 
 
 def test_cli_rollout_time_limit_records_the_status(capsys):

@@ -153,12 +153,12 @@ def _cpu_model() -> str | None:
     """The CPU's model name from ``/proc/cpuinfo`` (Linux), or None."""
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.partition(":")[2].strip() or None
-    except OSError:
-        pass
-    return None
+            lines = [line for line in f if line.startswith("model name")]
+    except OSError:  # not Linux, or no /proc: the log just omits the model
+        return None
+    if not lines:
+        return None
+    return lines[0].partition(":")[2].strip() or None
 
 
 def log_header(
