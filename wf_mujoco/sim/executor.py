@@ -51,8 +51,8 @@ import numpy as np
 
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.scenarios.loader import check_horizon
+from wf_mujoco.sim.rollout_file import read_rollout_file
 
-STATUSES = ("goal", "collision", "timeout", "diverged", "time-limit")
 CHUNK = 1024
 """Control periods the trajectory arrays hold at first; they double as a rollout runs
 on, so memory follows the periods run, not the horizon."""
@@ -218,8 +218,6 @@ class Rollout:
         ``(T, m)``), times are finite and non-decreasing, actions finite, states finite
         unless the rollout diverged, and the status is known. Raises FileFormatError (one
         line naming the file and the field) otherwise."""
-        from wf_mujoco.sim.rollout_file import read_rollout_file
-
         return cls(**read_rollout_file(path))
 
 

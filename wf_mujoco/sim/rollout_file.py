@@ -21,6 +21,9 @@ import numpy as np
 
 from wf_mujoco.errors import FileFormatError, os_error_message, shorten
 
+STATUSES = ("goal", "collision", "timeout", "diverged", "time-limit")
+"""How a rollout ends (:class:`~wf_mujoco.sim.executor.Rollout`'s ``status``)."""
+
 ARRAYS = ("times", "states", "estimates", "observations", "actions")
 META_KEYS = ("status", "reason", "events", "info")
 MAX_ELEMENTS = 10**8
@@ -108,8 +111,6 @@ def _meta(value: np.ndarray, bad) -> dict[str, Any]:
     unknown = sorted(set(meta) - set(META_KEYS))
     if unknown:
         raise bad("meta", f"unknown key {shorten(unknown[0])!r}; known: {', '.join(META_KEYS)}")
-    from wf_mujoco.sim.executor import STATUSES
-
     status = meta.get("status")
     if status not in STATUSES:
         raise bad("meta.status", f"{shorten(repr(status))} is not one of {', '.join(STATUSES)}")
