@@ -9,6 +9,7 @@ for many worlds.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Any
 
 import numpy as np
 
@@ -33,6 +34,16 @@ class Plan(ABC):
     def attach(self, filt) -> None:  # noqa: B027 - plans on the estimate need nothing
         """Called by the executors after the filter's reset: a plan over the whole I-state
         (eq. (14)), not only the estimate ``eta``, keeps ``filt`` to read it."""
+
+    def set_active(self, active: np.ndarray) -> None:  # noqa: B027 - most plans need nothing
+        """Called by the executors before each period's :meth:`action`: ``active`` ``(B,)``
+        says which worlds are still running (a plan that optimises per world may skip
+        the others; their actions are not applied)."""
+
+    def rollout_info(self, i: int) -> dict[str, Any]:
+        """What the plan records with world ``i``'s rollout (JSON-able; solver statuses,
+        counts), kept in ``Rollout.info["plan_info"]``; empty by default."""
+        return {}
 
     @abstractmethod
     def action(self, eta: np.ndarray, t: float) -> np.ndarray:

@@ -313,6 +313,17 @@ def _jsonable(value: Any) -> Any:
     return str(value)
 
 
+def _plan_info(plan, i: int) -> dict[str, Any]:
+    """``{"plan_info": ...}`` of world ``i`` when the plan records something, else {}."""
+    if not hasattr(plan, "rollout_info"):
+        return {}
+    try:
+        got = json.loads(json.dumps(plan.rollout_info(i), default=_jsonable))
+    except Exception as exc:  # the record of a rollout that ran is never lost to it
+        return {"plan_info": {"error": _raised("the plan's rollout_info", exc)}}
+    return {"plan_info": got} if got else {}
+
+
 def _raised(part: str, exc: Exception) -> str:
     """``"the plan raised ValueError: ..."``: a reason naming what failed and how."""
     return f"{part} raised {type(exc).__name__}: {exc}"
@@ -491,6 +502,8 @@ def _closed_loop(
             break
         t = float(worlds.time)
         try:
+            if hasattr(plan, "set_active"):  # a Plan; duck-typed plans may lack it
+                plan.set_active(active)
             if choose is None:
                 u = np.asarray(plan.action(eta, t), dtype=float)
             else:
@@ -554,6 +567,7 @@ def _closed_loop(
     rollouts = []
     for i, (k, status, reason) in enumerate(end):
         record = (dict(info[i]) if info is not None else {}) | diag.info(i)
+        record |= _plan_info(plan, i)
         rollouts.append(
             Rollout(
                 times[i, : k + 1],
