@@ -4,7 +4,7 @@ MuJoCo model (:mod:`wf_mujoco.feedback.sampling_mpc`) share, so that both optimi
 same cost toward the same reference and report alike.
 
 - :class:`HorizonCost`: the cost of a plan over N intervals of Δt,
-  J = Σ_{k<N} Δt [e(x_k, r_k)ᵀ Q e(x_k, r_k) + (u_k / s)ᵀ R (u_k / s)] + e(x_N, r_N)ᵀ Q_f e(x_N, r_N),
+  J = Σ_{k<N} Δt [e_kᵀ Q e_k + (u_k / s)ᵀ R (u_k / s)] + e_Nᵀ Q_f e_N with e_k = e(x_k, r_k),
   where e is the state error with angles measured as 2 sin(Δθ / 2) (so its square,
   2 (1 − cos Δθ) ≈ Δθ², is smooth and 2π-periodic) and s the action scales.
 - :func:`reference_states`: the scenario's grid path (the trackers' reference) as states
