@@ -27,7 +27,8 @@ trajectory, or its own previous result):
     β = ``sharpness`` [1/m];
   * the workspace bounds shrunk by ρ.
 
-  Between nodes nothing is checked: ``margin`` must cover how far a disc centre's
+  :func:`obstacle_constraints` builds these rows (shared with the nonlinear MPC of
+  :mod:`wf_mujoco.trajectory.mpc`, which softens them). Between nodes nothing is checked: ``margin`` must cover how far a disc centre's
   chord between nodes can come closer than its end points (about (v h)² / 8R for an
   obstacle of radius R), or use more intervals.
 
@@ -53,7 +54,13 @@ from wf_mujoco.planning._shooting import state_vector, unpack
 from wf_mujoco.trajectory.base import Trajectory
 from wf_mujoco.trajectory.smoothing import BodyDiscs, body_discs
 
-__all__ = ["OBJECTIVES", "TrajectoryOptimizer", "TrajoptResult"]
+__all__ = [
+    "OBJECTIVES",
+    "TrajectoryOptimizer",
+    "TrajoptResult",
+    "obstacle_constraints",
+    "obstacle_data",
+]
 
 #: Objectives of :class:`TrajectoryOptimizer`.
 OBJECTIVES = ("time", "effort")
@@ -103,7 +110,7 @@ class TrajoptResult:
         )
 
 
-def _obstacle_data(obstacles) -> tuple[list[tuple[float, float, float]], list[np.ndarray]]:
+def obstacle_data(obstacles) -> tuple[list[tuple[float, float, float]], list[np.ndarray]]:
     """Discs ``(cx, cy, r)`` and convex pieces ``(V, 3)`` rows (n_x, n_y, b), n outward unit."""
     discs, pieces = [], []
     for ob in obstacles:
@@ -125,6 +132,68 @@ def _obstacle_data(obstacles) -> tuple[list[tuple[float, float, float]], list[np
             )
         discs.append((cx, cy, r))
     return discs, pieces
+
+
+def obstacle_constraints(
+    system,
+    xs,
+    cover: BodyDiscs,
+    discs: Sequence,
+    pieces: Sequence,
+    *,
+    margin: float,
+    sharpness: float,
+    bounds: tuple[float, float, float, float] | None,
+) -> list[tuple[ca.SX, float, float]]:
+    """The distance constraints of the module's docstring at K nodes, ``lo ≤ expr ≤ hi``.
+
+    Args:
+        system: the model (its position, heading indices).
+        xs: ``(n, K)`` CasADi node states (one column per node).
+        cover: the robot's discs.
+        discs: ``(cx, cy, r)`` per disc obstacle, numbers or CasADi scalars.
+        pieces: ``(V, 3)`` rows (n_x, n_y, b) per convex piece, numpy or CasADi.
+        margin: added to the cover radius [m].
+        sharpness: β [1/m] of the conservative smooth max.
+        bounds: workspace ``(xmin, ymin, xmax, ymax)`` or None.
+
+    Returns:
+        ``[(expr (1, K), lo, hi), ...]``: for every disc obstacle, then every piece, then
+        the workspace's x and y, one group per cover disc; |c − c_o|² − (r + ρ)² ≥ 0 for
+        discs, LSE_β(z) − log(V)/β ≥ ρ for pieces, c ∈ [min + ρ, max − ρ] for bounds.
+    """
+    k = xs.shape[1]
+    ix, iy = system.config_indices[:2]
+    pos = xs[[ix, iy], :]
+    if cover.turns and system.heading_index is not None:
+        th = xs[system.heading_index, :]
+        direction = ca.vertcat(ca.cos(th), ca.sin(th))
+    else:
+        direction = ca.repmat(ca.DM([1.0, 0.0]), 1, k)
+    rho = cover.radius + float(margin)
+    beta = float(sharpness)
+    centres = [pos + float(o) * direction for o in cover.offsets]
+    rows: list[tuple[ca.SX, float, float]] = []
+    for cx, cy, r in discs:
+        for c in centres:
+            gap = (c[0, :] - cx) ** 2 + (c[1, :] - cy) ** 2 - (r + rho) ** 2
+            rows.append((gap, 0.0, math.inf))
+    for piece in pieces:
+        piece = piece if isinstance(piece, ca.SX | ca.MX) else ca.DM(np.asarray(piece, float))
+        v = piece.shape[0]
+        for c in centres:
+            z = ca.mtimes(piece[:, :2], c) - ca.repmat(piece[:, 2], 1, k)  # (V, K)
+            top = z[0, :]
+            for e in range(1, v):
+                top = ca.fmax(top, z[e, :])
+            soft = top + ca.log(ca.sum1(ca.exp(beta * (z - ca.repmat(top, v, 1))))) / beta
+            rows.append((soft - math.log(v) / beta, rho, math.inf))
+    if bounds is not None:
+        xmin, ymin, xmax, ymax = bounds
+        for c in centres:
+            rows.append((c[0, :], xmin + rho, xmax - rho))
+            rows.append((c[1, :], ymin + rho, ymax - rho))
+    return rows
 
 
 class TrajectoryOptimizer:
@@ -195,7 +264,7 @@ class TrajectoryOptimizer:
         self.sharpness = float(sharpness)
         self.tolerance = float(tolerance)
         self.accept = max(1e-6, 100.0 * self.tolerance)
-        self._discs, self._pieces = _obstacle_data(obstacles)
+        self._discs, self._pieces = obstacle_data(obstacles)
         self._angle_mask = np.zeros(self.n, dtype=bool)
         self._angle_mask[list(system.angle_indices)] = True
         lo_u, hi_u = system.action_lower, system.action_upper
@@ -284,49 +353,34 @@ class TrajectoryOptimizer:
         )
 
     def _add_obstacles(self, xs, par, g, lbg, ubg) -> None:
-        sys_, big_n, cover = self.system, self.intervals, self.cover
-        ix, iy = sys_.config_indices[:2]
-        pos = xs[[ix, iy], 1:]  # nodes 1..N
-        if cover.turns and sys_.heading_index is not None:
-            th = xs[sys_.heading_index, 1:]
-            direction = ca.vertcat(ca.cos(th), ca.sin(th))
-        else:
-            direction = ca.repmat(ca.DM([1.0, 0.0]), 1, big_n)
-        rho = cover.radius + self.margin
-        beta = self.sharpness
         off = 2 * self.n
-        centres = [pos + float(o) * direction for o in cover.offsets]
+        discs = []
         for _ in self._discs:
-            cx, cy, r = par[off], par[off + 1], par[off + 2]
+            discs.append((par[off], par[off + 1], par[off + 2]))
             off += 3
-            for c in centres:
-                gap = (c[0, :] - cx) ** 2 + (c[1, :] - cy) ** 2 - (r + rho) ** 2
-                g.append(ca.vec(gap))
-                lbg.append(np.zeros(big_n))
-                ubg.append(np.full(big_n, np.inf))
+        pieces = []
         for piece in self._pieces:
             v = len(piece)
-            rows = ca.reshape(par[off : off + 3 * v], 3, v).T  # (V, 3): n_x, n_y, b
+            pieces.append(ca.reshape(par[off : off + 3 * v], 3, v).T)  # (V, 3): n_x, n_y, b
             off += 3 * v
-            for c in centres:
-                z = ca.mtimes(rows[:, :2], c) - ca.repmat(rows[:, 2], 1, big_n)  # (V, N)
-                top = z[0, :]
-                for e in range(1, v):
-                    top = ca.fmax(top, z[e, :])
-                soft = top + ca.log(ca.sum1(ca.exp(beta * (z - ca.repmat(top, v, 1))))) / beta
-                g.append(ca.vec(soft - math.log(v) / beta))
-                lbg.append(np.full(big_n, rho))
-                ubg.append(np.full(big_n, np.inf))
-        if self.bounds is not None:
-            xmin, ymin, xmax, ymax = self.bounds
-            for c in centres:
-                g += [ca.vec(c[0, :]), ca.vec(c[1, :])]
-                lbg += [np.full(big_n, xmin + rho), np.full(big_n, ymin + rho)]
-                ubg += [np.full(big_n, xmax - rho), np.full(big_n, ymax - rho)]
+        rows = obstacle_constraints(
+            self.system,
+            xs[:, 1:],  # nodes 1..N
+            self.cover,
+            discs,
+            pieces,
+            margin=self.margin,
+            sharpness=self.sharpness,
+            bounds=self.bounds,
+        )
+        for expr, lo, hi in rows:
+            g.append(ca.vec(expr))
+            lbg.append(np.full(self.intervals, lo))
+            ubg.append(np.full(self.intervals, hi))
 
     def _parameters(self, x0: np.ndarray, x1: np.ndarray, obstacles) -> np.ndarray:
         discs, pieces = (
-            (self._discs, self._pieces) if obstacles is None else _obstacle_data(obstacles)
+            (self._discs, self._pieces) if obstacles is None else obstacle_data(obstacles)
         )
         if len(discs) != len(self._discs) or [len(p) for p in pieces] != [
             len(p) for p in self._pieces
