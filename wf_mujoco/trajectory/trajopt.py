@@ -28,9 +28,10 @@ trajectory, or its own previous result):
   * the workspace bounds shrunk by ρ.
 
   :func:`obstacle_constraints` builds these rows (shared with the nonlinear MPC of
-  :mod:`wf_mujoco.trajectory.mpc`, which softens them). Between nodes nothing is checked: ``margin`` must cover how far a disc centre's
-  chord between nodes can come closer than its end points (about (v h)² / 8R for an
-  obstacle of radius R), or use more intervals.
+  :mod:`wf_mujoco.trajectory.mpc`, which softens them). Between nodes nothing is
+  checked: ``margin`` must cover how far a disc centre's chord between nodes can come
+  closer than its end points (about (v h)² / 8R for an obstacle of radius R), or use
+  more intervals.
 
 Infeasible problems (a target inside an obstacle, too short a T) end with ipopt's
 status in the result, never an exception.
