@@ -5,6 +5,8 @@ wf-mujoco rollout SCENARIO [--plan NAME] [--plan-param K=V ...] [--filter NAME]
                   [--filter-param K=V ...] [--planner NAME] [--mismatch K=V ...] [--json]
 wf-mujoco render SCENARIO --out FILE.mp4 [the rollout options]
 wf-mujoco gap SCENARIO [--samples N] [--horizon H]
+wf-mujoco identify SCENARIO [--mismatch K=V ...] [--rollouts R] [--duration S] [--params a,b]
+                   [--samples N] [--horizon H] [--json]
 wf-mujoco suite list | show | run | status | report | export
 wf-mujoco scenarios list [--tag TAG] | show NAME_OR_PATH [--out FILE.png]
 wf-mujoco plans list | filters list | planners list | systems list | mismatch list [--json]
@@ -152,6 +154,65 @@ def _parser() -> argparse.ArgumentParser:
     )
     gap.add_argument("--seed", type=seed_argument, default=0, help=SEED_HELP)
     gap.add_argument("--json", action="store_true", help="print JSON rows")
+
+    ident = sub.add_parser(
+        "identify",
+        help="fit f's parameters to true-world rollouts, and the model gap before and after",
+    )
+    ident.add_argument("scenario", help="a built-in scenario name or a .toml path")
+    ident.add_argument(
+        "--mismatch",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="the true world's mismatch, e.g. mass_scale=1.3 (repeatable; a distribution is "
+        "sampled once; default: none, the nominal world)",
+    )
+    ident.add_argument("--seed", type=seed_argument, default=0, help=SEED_HELP)
+    ident.add_argument(
+        "--rollouts",
+        type=count_argument(MAX_IDENTIFY_ROLLOUTS),
+        default=3,
+        help=f"exploratory rollouts, 1 to {MAX_IDENTIFY_ROLLOUTS} (default: 3)",
+    )
+    ident.add_argument(
+        "--duration",
+        type=positive_float,
+        default=8.0,
+        metavar="S",
+        help="simulated seconds of each rollout (default: 8)",
+    )
+    ident.add_argument(
+        "--params",
+        metavar="A,B",
+        help="the parameters to fit, comma-separated (default: all the system's, e.g. "
+        "speed_gain,steering_gain,wheelbase for a car)",
+    )
+    ident.add_argument(
+        "--window",
+        type=count_argument(MAX_GAP_PERIODS),
+        default=5,
+        help="H of the fit's prediction windows, in control periods (default: 5)",
+    )
+    ident.add_argument(
+        "--settle",
+        type=_at_least_zero,
+        default=10,
+        help="control periods a command is held before a window may start (default: 10)",
+    )
+    ident.add_argument(
+        "--samples",
+        type=count_argument(MAX_GAP_SAMPLES),
+        default=32,
+        help=f"the gap's random (state, action) pairs, 1 to {MAX_GAP_SAMPLES} (default: 32)",
+    )
+    ident.add_argument(
+        "--horizon",
+        type=count_argument(MAX_GAP_PERIODS),
+        default=20,
+        help=f"the gap's H, in control periods, 1 to {MAX_GAP_PERIODS} (default: 20)",
+    )
+    ident.add_argument("--json", action="store_true", help="print one JSON object")
 
     suite = sub.add_parser("suite", help="robustness evaluation suites").add_subparsers(
         dest="action", required=True
@@ -358,6 +419,126 @@ def _gap(args: argparse.Namespace) -> None:
     else:
         print(f"{sc.name} ({sc.system.name}): error of f's prediction against MuJoCo")
         print(format_gap(rows))
+
+
+def _identify(args: argparse.Namespace) -> None:
+    import time
+
+    from wf_mujoco import scenarios
+    from wf_mujoco.sim.gap import format_gap, measure_gap
+    from wf_mujoco.sim.identify import identify
+    from wf_mujoco.sim.mismatch import MismatchSample, MismatchSpec, geometry_overrides
+    from wf_mujoco.sim.world import TrueWorld, build_world_model
+
+    sc = scenarios.load(args.scenario)
+    params = None
+    if args.params is not None:
+        params = [p.strip() for p in args.params.split(",") if p.strip()]
+    rng = np.random.default_rng(args.seed)
+    spec = MismatchSpec.parse(args.mismatch)
+    sample = spec.sample(rng) if spec else MismatchSample({})
+    model = identify(
+        sc,
+        sample,
+        rng=rng,
+        rollouts=args.rollouts,
+        duration=args.duration,
+        params=params,
+        window=args.window,
+        settle=args.settle,
+    )
+    start = time.perf_counter()
+    world_model = build_world_model(
+        sc, geometry=geometry_overrides(sample), lag_ready="actuator_lag" in sample.values
+    )
+
+    def make(rng):
+        return TrueWorld(
+            sc, mismatch=sample, seed=int(rng.integers(2**31)), world_model=world_model
+        )
+
+    gap = {}
+    for label, predictor in (("nominal", None), ("identified", model)):
+        # One seed for both: the same states, actions and worlds, a paired comparison.
+        gap[label] = measure_gap(
+            make,
+            sc,
+            samples=args.samples,
+            horizon=args.horizon,
+            rng=np.random.default_rng([args.seed, 1]),
+            setting=f"{label} f",
+            model=predictor,
+        )
+    gap_seconds = time.perf_counter() - start
+    record = model.to_dict()
+    if args.json:
+        out = {
+            "scenario": sc.name,
+            "system": sc.system.name,
+            "mismatch": sample.to_dict(),
+            "seed": args.seed,
+            "params": record["params"],
+            "gains": record["gains"],
+            "residual_rms": record["residual_rms"],
+            "condition": record["condition"],
+            "correlation": record["correlation"],
+            "at_bound": record["at_bound"],
+            "samples": model.samples,
+            "window": model.window,
+            "gap": {
+                k: [{n: _json_value(v) for n, v in r.as_dict().items()} for r in rows]
+                for k, rows in gap.items()
+            },
+            "seconds": {
+                "collect": model.collect_seconds,
+                "fit": model.fit_seconds,
+                "gap": gap_seconds,
+            },
+        }
+        print(json.dumps(out))
+        return
+    from wf_mujoco.textable import format_table
+
+    world = ", ".join(f"{k}={v:g}" for k, v in sample.values.items()) or "no mismatch"
+    print(
+        f"{sc.name} ({sc.system.name}), true world with {world}: {model.samples} windows of "
+        f"{model.window} periods from {args.rollouts} rollouts (collect "
+        f"{model.collect_seconds:.2f} s, fit {model.fit_seconds:.2f} s)"
+    )
+    body = [
+        [name, model.nominal[name], model.estimates[name], model.std[name], *model.intervals[name]]
+        for name in model.names
+    ]
+    print(format_table(["parameter", "nominal", "estimate", "std", "95% low", "95% high"], body))
+    print(
+        f"residual RMS {model.residual_rms:.3g} σ (√2 ≈ 1.41 is sensor noise alone), "
+        f"condition number {model.condition:.3g}, largest |correlation| {model.trade_off:.4f}"
+    )
+    if model.trade_off > TRADE_OFF or model.at_bound:
+        bound = f"; {', '.join(model.at_bound)} at a bound of the fit" if model.at_bound else ""
+        print(
+            f"note: parameters trade off against each other (|correlation| "
+            f"{model.trade_off:.4f}{bound}): the data fix a combination of them, not each "
+            "one; fit fewer with --params"
+        )
+    print(f"model gap against this world (same states and actions for both, {gap_seconds:.2f} s):")
+    print(format_gap(gap["nominal"] + gap["identified"]))
+
+
+TRADE_OFF = 0.95
+"""``identify`` notes an |correlation| above this between two fitted parameters."""
+MAX_IDENTIFY_ROLLOUTS = 1000
+
+
+def _at_least_zero(text: str) -> int:
+    """An argparse type: a whole number ≥ 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number ≥ 0, got {text!r}")
+    return value
 
 
 def _existing_db(path: str):
@@ -724,6 +905,7 @@ def main(argv: list[str] | None = None) -> int:
         ("rollout", None): lambda a: _rollout(a, video=a.video),
         ("render", None): _render,
         ("gap", None): _gap,
+        ("identify", None): _identify,
         ("suite", "list"): _suite_list,
         ("suite", "show"): _suite_show,
         ("suite", "run"): _suite_run,

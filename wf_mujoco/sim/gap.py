@@ -2,9 +2,10 @@
 
 From random collision-free states and random actions, the true world is set to x₀ and
 driven with the action until its actuators settle; from the state reached, MuJoCo and
-the simplified model (``system.step``) then run the same H control periods. The errors
-(position, heading, velocity) after one step and after H steps, with and without
-mismatch, are what the filters' noise and the robustness results are read against.
+the simplified model (``system.step``, or an identified model's ``step``) then run the
+same H control periods. The errors (position, heading, velocity) after one step and
+after H steps, with and without mismatch, are what the filters' noise and the
+robustness results are read against.
 """
 
 from __future__ import annotations
@@ -102,6 +103,7 @@ def measure_gap(
     rng: np.random.Generator,
     setting: str = "nominal",
     warmup: int = 10,
+    model=None,
 ) -> list[GapRow]:
     """One-step and H-step prediction errors of f against a world.
 
@@ -117,12 +119,17 @@ def measure_gap(
             the state reached, so that actuators have settled (a robot placed at rest
             cannot be at the commanded speed yet; that start-up lag is not model error
             of a moving robot).
+        model: the predictor to measure, any object with ``step(x, u, dt)`` taking the
+            world's actions (an identified model,
+            :class:`~wf_mujoco.sim.identify.IdentifiedModel`); default
+            ``scenario.system``.
 
     Returns:
         rows for horizon 1 and horizon H; a sample that hits an obstacle before a
         horizon is left out of that horizon's row (``samples`` counts those kept).
     """
     system = scenario.system
+    predictor = system if model is None else model
     x0s = sample_free_states(scenario, samples, rng)
     if system.action_set is not None:
         us = system.action_set[rng.integers(len(system.action_set), size=samples)]
@@ -142,7 +149,7 @@ def measure_gap(
             world.apply(u)
             if world.collided():  # f knows no obstacles: a contact ends the comparison
                 break
-            x_model = system.step(x_model, u, dt)
+            x_model = predictor.step(x_model, u, dt)
             if k in errors:
                 errors[k].append(_error(system, world.state(), x_model))
     rows = []
