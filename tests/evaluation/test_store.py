@@ -42,7 +42,7 @@ def row(cell, index):
     r = dict.fromkeys(ROW_KEYS, 0.5)
     r.update(cell=cell, scenario="s", plan="p", filter="f", mismatch="m", distribution="d")
     r.update(index=index, seed=index, status="ok", outcome="goal", reason="", steps=1)
-    r.update(mismatch_values={"mass_scale": 1.0}, trajectory=None)
+    r.update(mismatch_values={"mass_scale": 1.0}, plan_info=None, trajectory=None)
     return r
 
 
@@ -81,6 +81,7 @@ def make_row(index: int = 0, *, magnitude: float = 0.2, status: str = "ok", **va
         "steps": 120,
         "wall_time": 0.25,
         "mismatch_values": {"mass_scale": 1.0 + 0.01 * index, "friction": 0.8},
+        "plan_info": {"solves": index, "status_counts": {"Solve_Succeeded": index}},
         "trajectory": None,
         **{m: float(index) for m in METRICS},
     }
@@ -486,3 +487,24 @@ def test_a_database_that_cannot_be_written_is_one_line_for_a_writer(tmp_path, st
     with pytest.raises(ConfigError, match="cannot be written: attempt to write a readonly") as info:
         ResultStore(tmp_path / "results.db")
     assert "\n" not in str(info.value)
+
+
+def test_a_file_without_plan_info_reads_it_as_null_and_gets_it_on_writing(tmp_path):
+    """A results file written before the plan_info column existed: a reader sees null, a
+    writer adds the column and keeps the old rows."""
+    db = tmp_path / "old.db"
+    with ResultStore(db) as store:
+        store.write([make_row(0)])
+    conn = sqlite3.connect(db)
+    conn.execute("ALTER TABLE rollouts DROP COLUMN plan_info")
+    conn.commit()
+    conn.close()
+    with ResultStore(db, readonly=True) as store:
+        (old,) = store.rows()
+    assert old["plan_info"] is None and old["index"] == 0
+    with ResultStore(db) as store:
+        row = make_row(1)
+        store.write([row])
+        rows = {r["index"]: r for r in store.rows()}
+    assert rows[0]["plan_info"] is None
+    assert rows[1]["plan_info"] == row["plan_info"]

@@ -46,6 +46,7 @@ ROW_KEYS = (
     "steps",  # control periods executed
     "wall_time",  # s spent on this rollout (its share of a batch)
     "mismatch_values",  # dict name → sampled value
+    "plan_info",  # dict the plan recorded (solver statuses, fallbacks, identification) or None
     "trajectory",  # path of the saved .npz, or None
     *METRICS,
 )

@@ -197,6 +197,7 @@ def run_task(payload: SuitePayload, task: Task, trajectories: str | None = None)
             "steps": r.steps,
             "wall_time": wall,
             "mismatch_values": sample.to_dict(),
+            "plan_info": row_plan_info(r.info.get("plan_info")),
         }
         # Metrics the spec does not ask for are stored as NaN (the columns always exist).
         row |= {
@@ -209,6 +210,14 @@ def run_task(payload: SuitePayload, task: Task, trajectories: str | None = None)
             row["trajectory"] = str(r.save(Path(trajectories) / f"c{task.cell:04d}_i{i:04d}.npz"))
         rows.append(row)
     return rows
+
+
+def row_plan_info(info: dict | None) -> dict | None:
+    """What a suite row keeps of a rollout's ``plan_info``: all but the per-period lists
+    (``statuses``; the saved trajectory keeps them), or None when the plan recorded none."""
+    if not info:
+        return None
+    return {k: v for k, v in info.items() if not isinstance(v, list)}
 
 
 def _error_row(base: dict, index: int, seed: int, reason: str, wall: float) -> dict:
@@ -225,6 +234,7 @@ def _error_row(base: dict, index: int, seed: int, reason: str, wall: float) -> d
             "steps": 0,
             "wall_time": wall,
             "mismatch_values": {},
+            "plan_info": None,
         }
         | dict.fromkeys(METRICS, float("nan"))
     )
@@ -512,8 +522,17 @@ def _dask(
             cluster.close()
 
 
+def _without_seconds(info: dict) -> dict:
+    return {
+        k: (_without_seconds(v) if isinstance(v, dict) else v)
+        for k, v in info.items()
+        if k != "seconds"
+    }
+
+
 def rows_equal(a: Iterable[dict], b: Iterable[dict], *, ignore=("wall_time", "trajectory")) -> bool:
-    """Whether two sets of rows hold the same results (NaN equal to NaN)."""
+    """Whether two sets of rows hold the same results (NaN equal to NaN; the wall-clock
+    ``seconds`` of a ``plan_info`` aside)."""
 
     def key(rows):
         return sorted(((r["cell"], r["index"]), r) for r in rows)
@@ -525,6 +544,9 @@ def rows_equal(a: Iterable[dict], b: Iterable[dict], *, ignore=("wall_time", "tr
             if k in ignore:
                 continue
             va, vb = ra[k], rb[k]
+            if k == "plan_info" and isinstance(va, dict) and isinstance(vb, dict):
+                # wall-clock seconds a plan spent (identifying a model) differ run to run
+                va, vb = (_without_seconds(v) for v in (va, vb))
             if isinstance(va, float) and isinstance(vb, float) and np.isnan(va) and np.isnan(vb):
                 continue
             if va != vb:

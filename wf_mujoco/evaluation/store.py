@@ -68,17 +68,22 @@ VERSIONED_PACKAGES = ("wf_mujoco", "mujoco", "numpy", "scipy", "casadi", "filter
 
 _REAL = frozenset({"magnitude", "wall_time", *METRICS})
 _INTEGER = frozenset({"index", "seed", "steps"})
-_JSON = frozenset({"mismatch_values"})
+_JSON = frozenset({"mismatch_values", "plan_info"})
+_ADDED = ("plan_info",)
+"""Columns added to the rollouts table without a new schema version: a writer adds them
+to a file that lacks them, a reader of such a file reads them as null, and a row written
+without them stores null."""
 _FILTER_KEYS = ("cell", *CELL_KEYS, "status")
 _INT64_MAX = 2**63 - 1
 
 _COLUMNS = ", ".join(f'"{k}"' for k in ROW_KEYS)
 
-EXPORT_SCHEMA_VERSION = 1
+EXPORT_SCHEMA_VERSION = 2
 """Version of the exports' column schema (:data:`EXPORT_COLUMNS`), written as
 ``wf_mujoco.schema_version`` in a Parquet file's metadata and as ``schema_version`` in a
-CSV file's ``.schema.json``. It changes when a column is added, removed or retyped.
-(Exports without it predate the typed schema: nulls as NaN, booleans as floats.)"""
+CSV file's ``.schema.json``. It changes when a column is added, removed or retyped
+(2 added ``plan_info``). (Exports without it predate the typed schema: nulls as NaN,
+booleans as floats.)"""
 
 BOOLEAN_METRICS = ("success", "collided")
 """The metrics that are 0 or 1 (:data:`~.records.METRICS`), exported as bool."""
@@ -112,7 +117,7 @@ def _export_type(key: str) -> str:
         return "int64"
     if key in _REAL:
         return "float64"
-    return "string"  # text, and mismatch_values as JSON
+    return "string"  # text, and mismatch_values and plan_info as JSON
 
 
 EXPORT_COLUMNS = tuple(ExportColumn(k, _export_type(k), k not in _NOT_NULL) for k in ROW_KEYS)
@@ -379,6 +384,7 @@ class ResultStore:
                     f"{', '.join(sorted(tables))}): pass another file"
                 )
             self._has_scenarios = "scenarios" in tables
+            self._select = self._select_list()
             return
         self._has_scenarios = True
         conn.execute("PRAGMA journal_mode=WAL")
@@ -406,6 +412,19 @@ class ResultStore:
                 # a write, so that a file SQLite could open for reading only (read-only,
                 # immutable, on a read-only mount) is refused now, not at its first row
                 conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+            have = self._rollout_columns()
+            for key in _ADDED:
+                if key not in have:  # a file written before the column existed
+                    conn.execute(f"ALTER TABLE rollouts ADD COLUMN {_column_sql(key)}")
+        self._select = self._select_list()
+
+    def _rollout_columns(self) -> set[str]:
+        return {r[1] for r in self._conn.execute("PRAGMA table_info(rollouts)")}
+
+    def _select_list(self) -> str:
+        """The SELECT list of ROW_KEYS; a column the file lacks reads as null."""
+        have = self._rollout_columns()
+        return ", ".join(f'"{k}"' if k in have else f'NULL AS "{k}"' for k in ROW_KEYS)
 
     @contextmanager
     def _immediate(self) -> Iterator[None]:
@@ -619,7 +638,7 @@ class ResultStore:
     ) -> Iterator[dict[str, Any]]:
         where = f" WHERE {' AND '.join(clauses)}" if clauses else ""
         cursor = self._conn.execute(
-            f'SELECT {_COLUMNS} FROM rollouts{where} ORDER BY cell, "index"', params or []
+            f'SELECT {self._select} FROM rollouts{where} ORDER BY cell, "index"', params or []
         )
         for values in cursor:
             yield self._decode(values)
@@ -738,7 +757,7 @@ class ResultStore:
     def _export_rows(self) -> Iterator[dict[str, Any]]:
         """Stored rows ordered by (cell, index) as the exports' Python values: None for
         null, bool, int, float, str (:data:`EXPORT_COLUMNS`)."""
-        cursor = self._conn.execute(f'SELECT {_COLUMNS} FROM rollouts ORDER BY cell, "index"')
+        cursor = self._conn.execute(f'SELECT {self._select} FROM rollouts ORDER BY cell, "index"')
         for values in cursor:
             row = dict(zip(ROW_KEYS, values, strict=True))
             yield {c.name: _export_value(c, row[c.name], row) for c in EXPORT_COLUMNS}
@@ -748,7 +767,7 @@ class ResultStore:
     def _encode(self, row: Mapping[str, Any]) -> tuple[Any, ...]:
         """The SQL values of one row, checked against ROW_KEYS and STATUSES."""
         where = f"row {row.get('cell')!r} #{row.get('index')!r}"
-        missing = [k for k in ROW_KEYS if k not in row]
+        missing = [k for k in ROW_KEYS if k not in row and k not in _ADDED]
         if missing:
             raise ConfigError(
                 f"{where} lacks the key {missing[0]!r}; a row has exactly the keys of ROW_KEYS"
@@ -758,7 +777,7 @@ class ResultStore:
             raise ConfigError(
                 f"{where} has status {row['status']!r}; statuses are {', '.join(STATUSES)}"
             )
-        return tuple(self._encode_value(k, row[k], where) for k in ROW_KEYS)
+        return tuple(self._encode_value(k, row.get(k), where) for k in ROW_KEYS)
 
     @staticmethod
     def _encode_value(key: str, value: Any, where: str) -> Any:
@@ -774,7 +793,7 @@ class ResultStore:
                     raise ValueError("outside the 64-bit integers SQLite stores")
                 return value
             if key in _JSON:
-                return json.dumps(dict(value), default=_json_default)
+                return json.dumps(dict(value), default=_json_default, sort_keys=True)
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"{where}: {key} = {value!r} cannot be stored: {exc}") from exc
         return str(value)
@@ -785,6 +804,7 @@ class ResultStore:
         for key in _REAL:
             if row[key] is None:
                 row[key] = math.nan
-        if row["mismatch_values"] is not None:
-            row["mismatch_values"] = json.loads(row["mismatch_values"])
+        for key in _JSON:
+            if row[key] is not None:
+                row[key] = json.loads(row[key])
         return row

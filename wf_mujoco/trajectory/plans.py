@@ -115,9 +115,12 @@ def trajopt_plan(
     tracker: str = "tvlqr",
     warm: str = "pipeline",
     seed: int = 0,
+    execution: str = "tracker",
     **tracker_params: Any,
 ) -> Plan:
-    """One-shot trajectory optimisation of ``scenario``, tracked by TVLQR.
+    """One-shot trajectory optimisation of ``scenario``, tracked by TVLQR
+    (``execution = "tracker"``) or replayed blindly (``"open-loop"``: the optimised
+    actions at each control period's midpoint, whatever is observed).
 
     ``warm`` = "pipeline" starts ipopt from the pipeline's trajectory (falling back to a
     cold start when a pipeline step fails), "none" starts cold.
@@ -129,6 +132,13 @@ def trajopt_plan(
         raise ConfigError(f"unknown warm start {warm!r}; use 'pipeline' or 'none'")
     if tracker != "tvlqr":
         raise ConfigError("trajopt plans track their optimised trajectory with 'tvlqr'")
+    if execution not in ("tracker", "open-loop"):
+        raise ConfigError(f"unknown execution {execution!r}; use 'tracker' or 'open-loop'")
+    if execution == "open-loop" and tracker_params:
+        raise ConfigError(
+            f"trajopt: {', '.join(sorted(tracker_params))} are tracker parameters, which an "
+            "open-loop execution has none of; drop them or use execution = 'tracker'"
+        )
     system = scenario.system
     period = scenario.true_world.control_period
     guess = None
@@ -143,6 +153,17 @@ def trajopt_plan(
     if not result.success:
         raise InfeasibleProblemError(f"trajectory optimisation failed: {result.status}")
     traj = result.trajectory(system)
+    if execution == "open-loop":
+        from wf_mujoco.feedback.open_loop import OpenLoop, rest_action
+        from wf_mujoco.planning.base import replay
+
+        count = max(1, round(traj.duration / period))
+        actions = traj.action_at((np.arange(count) + 0.5) * period)
+        reference = replay(system, scenario.start, actions, np.full(count, period))
+        plan = OpenLoop(actions, period, final_action=rest_action(system), reference=reference)
+        plan.name = "trajopt/open-loop"
+        plan.optimisation = result
+        return plan
     plan = TVLQR(system, traj, dt=period, **tracker_params)
     plan.name = "trajopt/tvlqr"
     plan.optimisation = result
