@@ -77,7 +77,7 @@ def test_without_noise_the_plan_replays_the_given_sequence_shifted(name, samples
 
 def test_from_rest_without_noise_the_plan_holds_the_rest_action():
     sc = scenarios.load("bug-trap")
-    plan = SamplingMPC(sc, samples=1, horizon=3, knots=1)
+    plan = SamplingMPC(sc, samples=1, horizon=3, knots=1, reference="goal")
     world = TrueWorld(sc, seed=0)
     rollout = execute(world, plan, make_filter("perfect", world), horizon=0.5)
     np.testing.assert_array_equal(rollout.actions, np.zeros((10, 2)))
@@ -98,7 +98,7 @@ def _fresh_state(model, adapter, x) -> np.ndarray:
 )
 def test_rollout_prediction_equals_an_mj_step_loop(name):
     sc = scenarios.load(name)
-    plan = SamplingMPC(sc, samples=3, horizon=3, knots=2, noise=0.5, seed=4)
+    plan = SamplingMPC(sc, samples=3, horizon=3, knots=2, noise=0.5, seed=4, reference="goal")
     wm = build_world_model(sc)  # the loop's own model, built independently
     model, adapter = wm.model, wm.adapter
     x = np.asarray(sc.start, dtype=float)
@@ -128,7 +128,7 @@ def test_rollout_prediction_equals_an_mj_step_loop(name):
 @pytest.mark.parametrize("name", ["open-field", "canyon-landing", "trailer-yard"])
 def test_the_candidates_start_at_the_estimate_with_the_predicted_rest_of_the_state(name):
     sc = scenarios.load(name)
-    plan = SamplingMPC(sc, samples=2, horizon=3, knots=1, noise=0.3)
+    plan = SamplingMPC(sc, samples=2, horizon=3, knots=1, noise=0.3, reference="goal")
     world = TrueWorld(sc, seed=0)
     plan.reset(1)
     plan.warm_start(np.tile(_sequence(sc.system, 1), (plan.periods, 1)))
@@ -150,8 +150,8 @@ def test_the_candidates_start_at_the_estimate_with_the_predicted_rest_of_the_sta
 
 def test_rollouts_do_not_depend_on_threads():
     sc = scenarios.load("open-field")
-    one = SamplingMPC(sc, samples=6, horizon=4, noise=0.5)
-    two = SamplingMPC(sc, samples=6, horizon=4, noise=0.5, nthread=2)
+    one = SamplingMPC(sc, samples=6, horizon=4, noise=0.5, reference="goal")
+    two = SamplingMPC(sc, samples=6, horizon=4, noise=0.5, nthread=2, reference="goal")
     x = np.asarray(sc.start, dtype=float)
     init = np.tile(one.initial_state(x), (6, 1))
     actions = one.candidates(0, x)
@@ -162,31 +162,33 @@ def test_rollouts_do_not_depend_on_threads():
 
 
 def test_sampling_reaches_the_goal_and_costs_less_than_the_nominal_alone(small):
+    periods = 40
     runs = {}
-    for k in (1, 8):
+    for k, horizon in ((1, periods * 0.05), (8, 8.0)):
         world = TrueWorld(small, seed=0)
         plan = SamplingMPC(small, samples=k, horizon=8)
-        runs[k] = execute(world, plan, make_filter("perfect", world), horizon=8.0)
+        runs[k] = execute(world, plan, make_filter("perfect", world), horizon=horizon)
     assert runs[8].status == "goal"
-    assert runs[1].status == "timeout"
-    periods = 40
+    np.testing.assert_array_equal(runs[1].states[-1], small.start)  # held at rest
     mean = {k: np.mean(r.info["plan_info"]["costs"][:periods]) for k, r in runs.items()}
     assert mean[8] < 0.9 * mean[1]
     counts = runs[8].info["plan_info"]["status_counts"]
     assert counts.get("best:sampled", 0) > 0
 
 
-@pytest.mark.parametrize(("name", "filt"), [("bug-trap", "kalman"), ("open-field", "ukf")])
-def test_batched_equals_one_world_loop(name, filt):
+@pytest.mark.parametrize(
+    ("name", "filt", "reference", "horizon"),
+    [("bug-trap", "kalman", "goal", 1.5), ("open-field", "ukf", "path", 1.0)],
+)
+def test_batched_equals_one_world_loop(name, filt, reference, horizon):
     sc = scenarios.load(name)
     spec = MismatchSpec.parse(["mass_scale=uniform:0.3", "initial_state_error=0.1"])
     seeds = [11, 12, 13]
-    params = {"samples": 4, "horizon": 5, "noise": 0.3, "seed": 7}
-    horizon = 1.5
+    params = {"samples": 4, "horizon": 5, "noise": 0.3, "seed": 7, "reference": reference}
     loop = []
+    plan = SamplingMPC(sc, **params)  # execute resets it for every world
     for s in seeds:
         world = TrueWorld(sc, mismatch=spec, seed=s)
-        plan = SamplingMPC(sc, **params)
         loop.append(execute(world, plan, make_filter(filt, world), horizon=horizon))
     worlds = BatchedWorlds(sc, seeds, mismatch=spec, nthread=1)
     with SamplingMPC(sc, nthread=2, **params) as plan:
@@ -202,9 +204,10 @@ def test_batched_equals_one_world_loop(name, filt):
 def test_same_seed_same_rollout_and_the_info_reports_statuses():
     sc = scenarios.load("bug-trap")
     runs = []
+    plans = {s: SamplingMPC(sc, samples=4, horizon=5, seed=s, reference="goal") for s in (5, 6)}
     for seed in (5, 5, 6):
         world = TrueWorld(sc, seed=1)
-        plan = SamplingMPC(sc, samples=4, horizon=5, seed=seed)
+        plan = plans[seed]
         runs.append(execute(world, plan, make_filter("perfect", world), horizon=1.0))
     for key in FIELDS:
         np.testing.assert_array_equal(getattr(runs[0], key), getattr(runs[1], key))
@@ -219,7 +222,7 @@ def test_same_seed_same_rollout_and_the_info_reports_statuses():
 
 def test_every_candidate_colliding_falls_back_to_the_shifted_plan():
     sc = scenarios.load("bug-trap")
-    plan = SamplingMPC(sc, samples=4, horizon=4, knots=1)
+    plan = SamplingMPC(sc, samples=4, horizon=4, knots=1, reference="goal")
     seq = _sequence(sc.system, plan.periods)
     plan.reset(1)
     plan.warm_start(seq)
@@ -233,7 +236,7 @@ def test_every_candidate_colliding_falls_back_to_the_shifted_plan():
 @pytest.mark.parametrize("name", scenarios.names())
 def test_every_library_scenario_gets_finite_actions_within_bounds(name):
     sc = scenarios.load(name)
-    plan = SamplingMPC(sc, samples=3, horizon=2, knots=1)
+    plan = SamplingMPC(sc, samples=3, horizon=2, knots=1, reference="goal")
     plan.reset(2)
     eta = np.tile(np.asarray(sc.start, dtype=float), (2, 1))
     for k in range(2):
@@ -254,7 +257,7 @@ def test_knot_weights():
 
 def test_horizon_of_whole_control_periods():
     sc = scenarios.load("bug-trap")
-    plan = SamplingMPC(sc, horizon=3, dt=0.1, knots=2)
+    plan = SamplingMPC(sc, horizon=3, dt=0.1, knots=2, reference="goal")
     assert (plan.periods, plan.steps, plan.dt) == (6, 150, 0.1)
 
 
