@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from wf_mujoco.assembly.filters import make_filter
-from wf_mujoco.assembly.plans import make_plan
+from wf_mujoco.assembly.identified import PerWorldPlan, identified_plan, split_model_params
+from wf_mujoco.assembly.plans import check_plan, make_plan
 from wf_mujoco.assembly.run import planned_path
 from wf_mujoco.feedback.base import Plan
 from wf_mujoco.registry import missing_requirements
@@ -91,8 +92,20 @@ def run_cell(
     """Run one world per seed of a cell, batched; a rollout ends with a status, never an
     exception (building the plan or the filter may raise ConfigError or
     InfeasibleProblemError for the whole cell)."""
-    plan = cell_plan(scenario, plan_name, plan_params, cache_key)
-    worlds = BatchedWorlds(scenario, list(seeds), mismatch=mismatch, nthread=1)
+    model, options, own = split_model_params(plan_params)
+    if model == "identified":
+        check_plan(plan_name, scenario.system, dict(plan_params))
+        worlds = BatchedWorlds(scenario, list(seeds), mismatch=mismatch, nthread=1)
+        # One model per world, from that world's own seeded exploratory rollouts.
+        plan: Plan = PerWorldPlan(
+            [
+                identified_plan(plan_name, scenario, sample, seed, own, options)
+                for sample, seed in zip(worlds.samples, worlds.seeds, strict=True)
+            ]
+        )
+    else:
+        plan = cell_plan(scenario, plan_name, plan_params, cache_key)
+        worlds = BatchedWorlds(scenario, list(seeds), mismatch=mismatch, nthread=1)
     filt = make_filter(filter_name, worlds, **dict(filter_params or {}))
     rollouts = execute_batch(worlds, plan, filt, horizon=horizon, wall_limit=wall_limit, info=info)
     return CellRollouts(rollouts, list(worlds.samples), planned_path(plan))

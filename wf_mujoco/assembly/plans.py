@@ -326,14 +326,21 @@ def plan_supports(name: str, system) -> bool:
 
 def check_plan(name: str, system, params: dict[str, Any] | None = None) -> Entry:
     """ConfigError (one line) unless plan ``name`` exists, takes ``params`` and can drive
-    ``system``; nothing is built."""
-    return PLANS.check_for(
+    ``system``; nothing is built. ``model`` and ``identification`` (any plan's, see
+    :mod:`wf_mujoco.assembly.identified`) are checked here too."""
+    from wf_mujoco.assembly.identified import check_identifiable, split_model_params
+
+    model, options, own = split_model_params(params)
+    entry = PLANS.check_for(
         name,
         system,
-        params,
+        own,
         verb="drive",
         instead="use 'tracker', which picks the system's tracker",
     )
+    if model == "identified":
+        check_identifiable(name, system, options)
+    return entry
 
 
 def make_plan(name: str, scenario, **params: Any) -> Plan:
@@ -344,6 +351,15 @@ def make_plan(name: str, scenario, **params: Any) -> Plan:
     than a Plan is refused.
     """
     entry = check_plan(name, scenario.system, params)
+    from wf_mujoco.assembly.identified import split_model_params
+
+    model, _, params = split_model_params(params)
+    if model == "identified":
+        raise ConfigError(
+            f"plan {name!r}: model = 'identified' needs the true world to identify f in; "
+            "run it with run_rollout or in a suite (or build it with "
+            "wf_mujoco.assembly.identified.identified_plan)"
+        )
     plan = entry.factory(scenario, **params)
     if not isinstance(plan, Plan):
         raise ConfigError(

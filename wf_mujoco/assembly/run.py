@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 
 from wf_mujoco.assembly.filters import check_filter, make_filter
-from wf_mujoco.assembly.plans import make_plan
+from wf_mujoco.assembly.identified import identified_plan, split_model_params
+from wf_mujoco.assembly.plans import check_plan, make_plan
 from wf_mujoco.feedback.base import Plan
 from wf_mujoco.sim.executor import Rollout, execute
 from wf_mujoco.sim.mismatch import MismatchSpec, geometry_overrides
@@ -54,12 +55,19 @@ def run_rollout(
     (``mass_scale=uniform:0.2``). The rollout's ``info`` records the names, the seed and
     every sampled mismatch value. ``wall_limit`` [s of wall time, finite, ≥ 0] stops the
     closed loop with status ``time-limit`` (as a suite's ``time_limit``); building the
-    plan is not counted.
+    plan is not counted. ``plan_params`` may hold ``model = "identified"``: the plan is
+    then built on f identified in this world (:mod:`wf_mujoco.assembly.identified`).
     """
     spec = mismatch if isinstance(mismatch, MismatchSpec) else MismatchSpec.parse(mismatch or [])
     check_filter(filter, scenario.system, filter_params)
-    the_plan = make_plan(plan, scenario, **dict(plan_params or {}))
-    world = TrueWorld(scenario, mismatch=spec, seed=seed)
+    model, options, own = split_model_params(plan_params)
+    if model == "identified":
+        check_plan(plan, scenario.system, dict(plan_params or {}))
+        world = TrueWorld(scenario, mismatch=spec, seed=seed)
+        the_plan: Plan = identified_plan(plan, scenario, world.sample, seed, own, options)
+    else:
+        the_plan = make_plan(plan, scenario, **dict(plan_params or {}))
+        world = TrueWorld(scenario, mismatch=spec, seed=seed)
     info = {
         "scenario": scenario.name,
         "plan": plan,

@@ -254,7 +254,7 @@ def execute_batch(
         cov = prior_cov[i] if prior_cov is not None and np.ndim(prior_cov) == 3 else prior_cov
         rollouts[i] = execute(
             worlds.single(i),
-            plan,
+            plan.row(i) if hasattr(plan, "row") else plan,  # a plan per world: world i's
             filt,
             horizon=horizon,
             prior_cov=cov,
