@@ -511,7 +511,7 @@ def _identify(args: argparse.Namespace) -> None:
     ]
     print(format_table(["parameter", "nominal", "estimate", "std", "95% low", "95% high"], body))
     print(
-        f"residual RMS {model.residual_rms:.3g} σ (√2 ≈ 1.41 is sensor noise alone), "
+        f"residual RMS {model.residual_rms:.3g} (≈ 1: the sensor noise alone), "
         f"condition number {model.condition:.3g}, largest |correlation| {model.trade_off:.4f}"
     )
     if model.trade_off > TRADE_OFF or model.at_bound:

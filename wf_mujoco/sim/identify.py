@@ -71,8 +71,8 @@ MAX_WINDOW = 1000
 MAX_DURATION = 3600.0
 """The longest exploratory rollout [s]."""
 SPEED_FRACTION = 0.5
-"""A car's exploratory speeds are at least this fraction of the speed bound, so the
-steering is excited (at u_s = 0 the heading does not depend on u_φ)."""
+"""Exploratory speeds are at least this fraction of their bound: a car's steering acts
+only while it moves, and slow wheels tell little about wheel radius and track."""
 SPEED_LIMIT = 1.0
 """Exploration of a system with velocity states keeps the nominal model's speed below
 this [m/s], so that rollouts stay near their start instead of flying into a wall."""
@@ -505,21 +505,78 @@ class IdentifiedModel:
 # ----------------------------------------------------------------------------- fit
 
 
-def _predict(
-    system: System,
-    params: Sequence[_Param],
-    values: np.ndarray,
-    x0: np.ndarray,
-    commands: np.ndarray,
-    dt: float,
-) -> np.ndarray:
-    """x_{k+H} ``(W, n)`` from x_k ``(W, n)`` under ``commands`` ``(W, H, m)``."""
-    model = _rebuild(system, _physical_values(params, values))
-    gains = _gains(system, params, values)
-    x = x0
-    for h in range(commands.shape[1]):
-        x = model.step(x, commands[:, h] * gains, dt)
-    return x
+class _Windows:
+    """The prediction-error problem of one set of windows, in units of the nominal values.
+
+    A window's error is the predicted minus the measured x_{k+H}. Both the end reading
+    and the start reading are noisy, and the start's noise reaches the prediction
+    through A = ∂x_{k+H}/∂x_k, so a window's error has covariance
+    S = Σ + A Σ Aᵀ (Σ = diag σ²): the residuals are the errors whitened by S^(-1/2),
+    i.i.d. N(0, 1) when only sensor noise remains. Windows share no reading, so their
+    residuals are independent, which is what makes s² (JᵀJ)⁻¹ the covariance of the
+    estimate (windows that shared x_{k+H} as the next start would correlate).
+    """
+
+    def __init__(self, system, params, x0, commands, x1, dt, sigma):
+        self.system, self.params = system, params
+        self.x0, self.commands, self.x1, self.dt = x0, commands, x1, dt
+        self.sigma = sigma
+        nominal = np.array([p.nominal for p in params])
+        self.scale = np.where(nominal > 0, nominal, 1.0)
+        self.angles = np.array(system.angle_indices, dtype=int)
+        self.whiten = np.broadcast_to(np.diag(1.0 / sigma), (len(x0), len(sigma), len(sigma)))
+
+    def predict(self, ratio: np.ndarray, x0: np.ndarray) -> np.ndarray:
+        """x_{k+H} ``(..., W, n)`` from starts ``(..., W, n)`` under the window commands."""
+        values = ratio * self.scale
+        model = _rebuild(self.system, _physical_values(self.params, values))
+        gains = _gains(self.system, self.params, values)
+        x = x0
+        for h in range(self.commands.shape[1]):
+            x = model.step(x, self.commands[:, h] * gains, self.dt)
+        return x
+
+    def _difference(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        d = a - b
+        if self.angles.size:
+            d[..., self.angles] = wrap_angle(d[..., self.angles])
+        return d
+
+    def residuals(self, ratio: np.ndarray) -> np.ndarray:
+        """``(W·n,)`` whitened errors; inf where f cannot be evaluated (a rejected step)."""
+        try:
+            err = self._difference(self.predict(ratio, self.x0), self.x1)
+        except (ValueError, ArithmeticError):
+            return np.full(self.x0.size, np.inf)
+        return np.einsum("wij,wj->wi", self.whiten, err).ravel()
+
+    def update_whitening(self, ratio: np.ndarray, eps: float = 1e-6) -> None:
+        """Whiten by S^(-1/2) with A by finite differences at ``ratio``."""
+        n = self.x0.shape[1]
+        starts = np.repeat(self.x0[None], n + 1, axis=0)
+        for j in range(n):
+            starts[j + 1, :, j] += eps
+        with np.errstate(all="ignore"):
+            out = self.predict(ratio, starts)
+        a = np.moveaxis(self._difference(out[1:], out[:1]) / eps, 0, -1)  # (W, n, n)
+        cov = np.diag(self.sigma**2) + np.einsum("wij,j,wkj->wik", a, self.sigma**2, a)
+        if np.isfinite(cov).all():
+            self.whiten = np.linalg.inv(np.linalg.cholesky(cov))
+
+
+def _solve(problem: _Windows, ratio0: np.ndarray, lower, upper):
+    with np.errstate(all="ignore"):
+        return optimize.least_squares(
+            problem.residuals,
+            ratio0,
+            jac="2-point",
+            bounds=(lower, upper),
+            method="trf",
+            xtol=1e-10,
+            ftol=1e-10,
+            gtol=1e-10,
+            max_nfev=200 * (len(ratio0) + 1),
+        )
 
 
 def fit_model(
@@ -532,9 +589,11 @@ def fit_model(
 ) -> IdentifiedModel:
     """Fit the identifiable parameters of ``system`` to ``data`` by least squares.
 
-    The residuals are the σ-weighted errors (angles wrapped) of H-period predictions
-    over the disjoint windows of :meth:`IdentificationData.windows`, minimised with
-    ``scipy.optimize.least_squares`` (trust region, bounds keep every parameter > 0).
+    The residuals are the H-period prediction errors (angles wrapped) over the disjoint
+    windows of :meth:`IdentificationData.windows`, whitened by their sensor-noise
+    covariance (:class:`_Windows`), minimised with ``scipy.optimize.least_squares``
+    (trust region; bounds keep every parameter > 0). The whitening is taken at the
+    nominal values, then again at the first estimate for a second fit.
 
     Args:
         system: the nominal model (its parameters are the starting point and the values
@@ -569,74 +628,37 @@ def fit_model(
             f"periods give {count} windows of {h} periods{held}, {total} residuals; record "
             "more or longer rollouts, or use a shorter window or settle"
         )
-    nominal = np.array([p_.nominal for p_ in chosen])
-    scale = np.where(nominal > 0, nominal, 1.0)
-    angles = np.array(system.angle_indices, dtype=int)
-    weight = 1.0 / data.sigma
-
-    def residuals(ratio: np.ndarray) -> np.ndarray:
-        try:
-            pred = _predict(system, chosen, ratio * scale, x0, commands, data.dt)
-        except (ValueError, ArithmeticError):  # f blew up far from the data: reject the step
-            return np.full(total, np.inf)
-        err = pred - x1
-        if angles.size:
-            err[:, angles] = wrap_angle(err[:, angles])
-        return (err * weight).ravel()
-
+    problem = _Windows(system, chosen, x0, commands, x1, data.dt, data.sigma)
     lower = np.array([p_.low for p_ in chosen])
     upper = np.array([p_.high for p_ in chosen])
-    ratio0 = np.clip(np.ones(p), lower + 1e-9, upper - 1e-9)
-    with np.errstate(all="ignore"):
-        result = optimize.least_squares(
-            residuals,
-            ratio0,
-            jac="3-point",
-            bounds=(lower, upper),
-            method="trf",
-            xtol=1e-12,
-            ftol=1e-12,
-            gtol=1e-12,
-            max_nfev=200 * (p + 1),
-        )
+    ratio = np.clip(np.ones(p), lower + 1e-9, upper - 1e-9)
+    for _ in range(2):
+        problem.update_whitening(ratio)
+        result = _solve(problem, ratio, lower, upper)
+        ratio = np.clip(result.x, lower + 1e-12, upper - 1e-12)
     if not np.isfinite(result.fun).all():
         raise ConfigError(
             f"the fit of {system.name!r} did not reach finite residuals; check the data "
             "(commands in the system's units, states of this system)"
         )
-    estimate = result.x * scale
+    estimate = result.x * problem.scale
     rss = float(result.fun @ result.fun)
-    dof = total - p
-    s2 = rss / dof
-    jac = np.asarray(result.jac, dtype=float)
-    sv = np.linalg.svd(jac, compute_uv=False)
-    condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    if sv[0] > 0 and sv[-1] > SINGULAR * sv[0]:
-        # cov of the ratios = s² (JᵀJ)⁻¹; the parameter's is scale² times that.
-        cov = s2 * np.linalg.inv(jac.T @ jac)
-        sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            correlation = np.clip(cov / np.outer(sd, sd), -1.0, 1.0)
-        std = sd * scale
-    else:
-        std = np.full(p, math.inf)
-        correlation = np.full((p, p), np.nan)
-    t = float(stats.t.ppf(0.5 + CONFIDENCE / 2, dof))
+    std, correlation, condition = _covariance(np.asarray(result.jac, float), rss / (total - p))
+    std = std * problem.scale
+    t = float(stats.t.ppf(0.5 + CONFIDENCE / 2, total - p))
     names = [p_.name for p_ in chosen]
-    model_system = _effective_system(
-        system, _physical_values(chosen, estimate), _gains(system, chosen, estimate)
-    )
+    gains = _gains(system, chosen, estimate)
     return IdentifiedModel(
-        system=model_system,
+        system=_effective_system(system, _physical_values(chosen, estimate), gains),
         nominal_system=system,
-        gains=_gains(system, chosen, estimate),
+        gains=gains,
         estimates=dict(zip(names, estimate.tolist(), strict=True)),
         std=dict(zip(names, std.tolist(), strict=True)),
         intervals={
             name: (e - t * s, e + t * s)
             for name, e, s in zip(names, estimate.tolist(), std.tolist(), strict=True)
         },
-        nominal=dict(zip(names, nominal.tolist(), strict=True)),
+        nominal={p_.name: p_.nominal for p_ in chosen},
         residual_rms=math.sqrt(rss / total),
         condition=condition,
         correlation=correlation,
@@ -647,6 +669,20 @@ def fit_model(
         at_bound=tuple(nm for nm, a in zip(names, result.active_mask, strict=True) if a != 0),
         fit_seconds=time.perf_counter() - start,
     )
+
+
+def _covariance(jac: np.ndarray, s2: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """std ``(p,)``, correlation ``(p, p)`` and condition number of cov = s² (JᵀJ)⁻¹."""
+    p = jac.shape[1]
+    sv = np.linalg.svd(jac, compute_uv=False)
+    condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    if not (sv[0] > 0 and sv[-1] > SINGULAR * sv[0]):
+        return np.full(p, math.inf), np.full((p, p), np.nan), condition
+    cov = s2 * np.linalg.inv(jac.T @ jac)
+    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        correlation = np.clip(cov / np.outer(sd, sd), -1.0, 1.0)
+    return sd, correlation, condition
 
 
 # ----------------------------------------------------------------------------- collect
@@ -700,16 +736,20 @@ def _observed_state(system: System, layout) -> np.ndarray:
 
 
 def _draw(system: System, rng: np.random.Generator, count: int) -> np.ndarray:
-    """``(count, m)`` random commands: the action set of thrusters, cars away from u_s = 0,
-    anything else uniform within the action bounds."""
+    """``(count, m)`` random commands: the action set of thrusters; speeds (a car's u_s, a
+    differential drive's wheel speeds) of random sign and at least :data:`SPEED_FRACTION`
+    of their bound; anything else uniform within the action bounds."""
     if "thrusters" in system.tags and system.action_set is not None:
         return system.action_set[rng.integers(len(system.action_set), size=count)]
     u = system.sample_actions(rng, count)
-    if "steered" in system.tags:
-        lo, hi = system.action_lower[0], system.action_upper[0]
+    speeds = [0] if "steered" in system.tags else []
+    if "differential" in system.tags:
+        speeds = list(range(system.action_dim))
+    for j in speeds:
+        lo, hi = system.action_lower[j], system.action_upper[j]
         sides = np.array([b for b in (lo, hi) if b != 0.0])
         side = sides[rng.integers(len(sides), size=count)]
-        u[:, 0] = np.clip(side * rng.uniform(SPEED_FRACTION, 1.0, count), lo, hi)
+        u[:, j] = np.clip(side * rng.uniform(SPEED_FRACTION, 1.0, count), lo, hi)
     return u
 
 
