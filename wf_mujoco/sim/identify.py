@@ -18,17 +18,21 @@ other ``point-mass``          ``accel_gain``                              every 
 ============================  ==========================================  ==============
 
 The lander's thrusts stay nominal, so its ``mass`` is the one that fits the thrust/mass
-ratio. No lag is fitted: none of the simplified models has an actuator-lag state, so
-the first-order lags of MuJoCo's servos and thrusters (and any ``actuator_lag``
-mismatch) show up as an average loss of gain over the data's command changes.
+ratio. No lag is fitted: none of the simplified models has an actuator-lag state. The
+first-order lags of MuJoCo's servos and thrusters (and an ``actuator_lag`` or
+``actuator_gain_scale`` mismatch, which slows a velocity servo but not the speed it
+reaches) are kept out of the fit by ``settle``: a window starts only once its command has
+been held that long, as :func:`~wf_mujoco.sim.gap.measure_gap` warms up. With
+``settle=0`` a lag shows as a loss of gain averaged over the command changes.
 
-The fit (:func:`fit_model`) is a weighted least-squares prediction error over disjoint
-windows of H control periods: each window predicts the measured x_{k+H} from the
-measured x_k under the recorded commands, with the model's ``step`` (exact where the
-system has one). Confidence intervals come from the Jacobian at the optimum,
-cov = s² (JᵀJ)⁻¹ with s² = RSS / (N − p). :func:`collect_data` records exploratory
-rollouts in the true world, :func:`identify` does both, and :func:`identified_scenario`
-is the scenario a planner believes afterwards.
+The fit (:func:`fit_model`) is a least-squares prediction error over disjoint windows of
+H control periods: each window predicts the measured x_{k+H} from the measured x_k under
+the recorded commands, with the model's ``step`` (exact where the system has one); its
+error is whitened by its sensor-noise covariance (both readings are noisy, see
+:class:`_Windows`), and angles are wrapped. Confidence intervals come from the Jacobian
+at the optimum, cov = s² (JᵀJ)⁻¹ with s² = RSS / (N − p), and Student's t.
+:func:`collect_data` records exploratory rollouts in the true world, :func:`identify`
+does both, and :func:`identified_scenario` is the scenario a planner believes afterwards.
 """
 
 from __future__ import annotations
@@ -97,7 +101,6 @@ class _Param:
 
     name: str
     nominal: float
-    unit: str
     low: float  # bounds of the fit, in units of the nominal value (ratios)
     high: float
     actions: tuple[int, ...] = ()  # the action components a gain multiplies
@@ -119,27 +122,29 @@ def _parameters(system: System) -> tuple[_Param, ...]:
     tags = system.tags
     given = system.params
 
-    def physical(name: str, unit: str, *, low: float = 1e-3) -> _Param:
+    def physical(name: str, *, low: float = 1e-3) -> _Param:
         if name not in given:
             raise ConfigError(
                 f"system {system.name!r} is tagged like a system with parameter {name!r} "
                 f"but its parameters are {sorted(given)}; identification cannot fit it"
             )
-        return _Param(name, float(given[name]), unit, low, 1e3)
+        return _Param(name, float(given[name]), low, 1e3)
 
-    if "trailers" not in tags and "steered" in tags:
+    if "trailers" in tags:
+        pass  # a car, but its trailers' hitches are not modelled here
+    elif "steered" in tags:
         phi_max = float(given.get("phi_max", system.action_upper[1]))
         return (
-            _Param("speed_gain", 1.0, "×", 1e-3, 1e3, actions=(0,)),
-            _Param("steering_gain", 1.0, "×", 1e-3, PHI_MAX_CAP / phi_max, actions=(1,)),
-            physical("wheelbase", "m"),
+            _Param("speed_gain", 1.0, 1e-3, 1e3, actions=(0,)),
+            _Param("steering_gain", 1.0, 1e-3, PHI_MAX_CAP / phi_max, actions=(1,)),
+            physical("wheelbase"),
         )
-    if "differential" in tags:
-        return physical("wheel_radius", "m"), physical("axle_length", "m")
-    if "thrusters" in tags:
-        return physical("mass", "kg"), physical("gravity", "m/s²", low=0.0)
-    if "trailers" not in tags and ("point-mass" in tags or "point" in tags):
-        return (_Param("accel_gain", 1.0, "×", 1e-3, 1e3, actions=tuple(range(system.action_dim))),)
+    elif "differential" in tags:
+        return physical("wheel_radius"), physical("axle_length")
+    elif "thrusters" in tags:
+        return physical("mass"), physical("gravity", low=0.0)
+    elif "point-mass" in tags or "point" in tags:
+        return (_Param("accel_gain", 1.0, 1e-3, 1e3, actions=tuple(range(system.action_dim))),)
     raise ConfigError(
         f"identification supports {_SUPPORTED}; system {system.name!r} "
         f"(tags: {', '.join(sorted(tags)) or 'none'}) is none of these"
@@ -362,7 +367,7 @@ class IdentifiedModel:
         estimates, std, nominal: parameter name → value (its unit: m, kg, m/s², × for
             gains); std is inf for a parameter the data do not determine.
         intervals: name → (low, high), the 95 % confidence interval (Student t).
-        residual_rms: RMS of the σ-weighted window residuals (≈ 1 when the model explains
+        residual_rms: RMS of the whitened window residuals (≈ 1 when the model explains
             the data down to the sensor noise; larger: model error remains).
         condition: condition number of the weighted Jacobian in units of the nominal
             values (large: parameters trade off against each other, e.g. wheelbase and
