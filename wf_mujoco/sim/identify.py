@@ -671,9 +671,17 @@ def fit_model(
         residuals=total,
         window=h,
         dt=data.dt,
-        at_bound=tuple(nm for nm, a in zip(names, result.active_mask, strict=True) if a != 0),
+        at_bound=tuple(
+            nm for nm, a in zip(names, _at_bound(result.x, lower, upper), strict=True) if a
+        ),
         fit_seconds=time.perf_counter() - start,
     )
+
+
+def _at_bound(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``(p,)`` True where the fit ended on a bound (the trust region stays just inside)."""
+    near = {"rtol": 1e-4, "atol": 1e-9}
+    return np.isclose(x, lower, **near) | np.isclose(x, upper, **near)
 
 
 def _covariance(jac: np.ndarray, s2: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -907,8 +915,10 @@ def identify(
 ) -> IdentifiedModel:
     """Collect rollouts in the true world (:func:`collect_data`) and fit them (:func:`fit_model`).
 
-    Arguments as those two functions; the parameter names are checked before any
-    rollout runs. The model's ``collect_seconds`` and ``fit_seconds`` time the two.
+    Arguments as those two functions, but ``settle`` is 10 periods here (the warm-up of
+    :func:`~wf_mujoco.sim.gap.measure_gap`): the exploration holds each command ``hold``
+    s, long enough for settled windows. The parameter names are checked before any
+    rollout runs; the model's ``collect_seconds`` and ``fit_seconds`` time the two steps.
     """
     _choose(scenario.system, params)
     int_param("window", window, minimum=1, maximum=MAX_WINDOW)
