@@ -19,6 +19,7 @@ from wf_mujoco.sim.identify import (
     IdentificationData,
     IdentifiedModel,
     collect_data,
+    default_parameters,
     fit_model,
     identifiable_parameters,
     identified_scenario,
@@ -101,7 +102,7 @@ def rollouts_of_f(
 def test_noise_free_data_of_f_give_back_its_parameters(name):
     nominal, true, gains, truth = CASES[name]
     data = rollouts_of_f(nominal, true, gains, np.random.default_rng(0))
-    model = fit_model(nominal, data)
+    model = fit_model(nominal, data, params=tuple(truth))
     assert model.names == identifiable_parameters(nominal) == tuple(truth)
     for key, value in truth.items():
         assert model.estimates[key] == pytest.approx(value, abs=1e-6), key
@@ -118,8 +119,9 @@ def test_noise_free_data_of_f_give_back_its_parameters(name):
 
 
 def test_the_identified_car_has_the_effective_bounds_and_inverts_them():
-    nominal, true, gains, _ = CASES["simple-car"]
-    model = fit_model(nominal, rollouts_of_f(nominal, true, gains, np.random.default_rng(0)))
+    nominal, true, gains, truth = CASES["simple-car"]
+    data = rollouts_of_f(nominal, true, gains, np.random.default_rng(0))
+    model = fit_model(nominal, data, params=tuple(truth))
     car = model.system
     assert car.wheelbase == pytest.approx(1.3)
     assert (car.speed_min, car.speed_max) == pytest.approx((-0.8, 0.8))
@@ -143,6 +145,14 @@ def test_a_steering_gain_never_makes_phi_max_reach_a_right_angle():
     assert model.system.phi_max <= PHI_MAX_CAP
 
 
+def test_a_car_fits_its_gains_unless_the_wheelbase_is_named():
+    """The wheelbase trades off with the steering gain; it is fitted on request only."""
+    car = systems.make("simple-car")
+    assert default_parameters(car) == ("speed_gain", "steering_gain")
+    assert identifiable_parameters(car) == ("speed_gain", "steering_gain", "wheelbase")
+    assert default_parameters(systems.make("lander")) == ("mass", "gravity")
+
+
 def test_the_double_integrator_bound_scales_with_its_gain():
     nominal, true, gains, _ = CASES["double-integrator"]
     model = fit_model(nominal, rollouts_of_f(nominal, true, gains, np.random.default_rng(0)))
@@ -160,7 +170,7 @@ def test_95_percent_intervals_cover_the_truth(name):
     hits = dict.fromkeys(truth, 0)
     for seed in range(50):
         data = rollouts_of_f(nominal, true, gains, np.random.default_rng(seed), noisy=True)
-        model = fit_model(nominal, data)
+        model = fit_model(nominal, data, params=tuple(truth))
         assert model.samples == 20
         for key, value in truth.items():
             low, high = model.intervals[key]
@@ -247,7 +257,7 @@ def test_too_little_data_is_an_error():
     data = rollouts_of_f(nominal, true, gains, np.random.default_rng(0), rows=1, periods=5)
     fit_model(nominal, data, params=("speed_gain",))  # one window, 3 residuals: enough for 1
     with pytest.raises(ConfigError, match="too little data to fit 3 parameters"):
-        fit_model(nominal, data)
+        fit_model(nominal, data, params=("speed_gain", "steering_gain", "wheelbase"))
     with pytest.raises(ConfigError, match="too little data"):
         fit_model(nominal, data, window=6)
     with pytest.raises(ConfigError, match="too little data"):

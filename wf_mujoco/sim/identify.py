@@ -17,6 +17,11 @@ tag                           parameters                                  gains 
 other ``point-mass``          ``accel_gain``                              every u_i
 ============================  ==========================================  ==============
 
+A car's ``wheelbase`` is fitted only when named (``params=("speed_gain", "steering_gain",
+"wheelbase")``): under steering bounds well below π/2 the data determine the ratio of
+steering gain to wheelbase, not each (their correlation is ≈ 1 and the estimates of both
+wander to absurd values), so by default the two gains are fitted.
+
 The lander's thrusts stay nominal, so its ``mass`` is the one that fits the thrust/mass
 ratio. No lag is fitted: none of the simplified models has an actuator-lag state. The
 first-order lags of MuJoCo's servos and thrusters (and an ``actuator_lag`` or
@@ -61,6 +66,7 @@ __all__ = [
     "IdentificationData",
     "IdentifiedModel",
     "collect_data",
+    "default_parameters",
     "fit_model",
     "identifiable_parameters",
     "identified_scenario",
@@ -104,6 +110,7 @@ class _Param:
     low: float  # bounds of the fit, in units of the nominal value (ratios)
     high: float
     actions: tuple[int, ...] = ()  # the action components a gain multiplies
+    default: bool = True  # fitted when no parameters are named
 
     @property
     def is_gain(self) -> bool:
@@ -122,13 +129,13 @@ def _parameters(system: System) -> tuple[_Param, ...]:
     tags = system.tags
     given = system.params
 
-    def physical(name: str, *, low: float = 1e-3) -> _Param:
+    def physical(name: str, *, low: float = 1e-3, default: bool = True) -> _Param:
         if name not in given:
             raise ConfigError(
                 f"system {system.name!r} is tagged like a system with parameter {name!r} "
                 f"but its parameters are {sorted(given)}; identification cannot fit it"
             )
-        return _Param(name, float(given[name]), low, 1e3)
+        return _Param(name, float(given[name]), low, 1e3, default=default)
 
     if "trailers" in tags:
         pass  # a car, but its trailers' hitches are not modelled here
@@ -137,7 +144,10 @@ def _parameters(system: System) -> tuple[_Param, ...]:
         return (
             _Param("speed_gain", 1.0, 1e-3, 1e3, actions=(0,)),
             _Param("steering_gain", 1.0, 1e-3, PHI_MAX_CAP / phi_max, actions=(1,)),
-            physical("wheelbase"),
+            # Under steering bounds well below π/2 the data fix tan(g φ) / L, i.e. the
+            # ratio of the steering gain to the wheelbase (|ρ| ≈ 1): fitting both by
+            # default gives absurd values of each, so the wheelbase is fitted on request.
+            physical("wheelbase", default=False),
         )
     elif "differential" in tags:
         return physical("wheel_radius"), physical("axle_length")
@@ -152,15 +162,21 @@ def _parameters(system: System) -> tuple[_Param, ...]:
 
 
 def identifiable_parameters(system: System) -> tuple[str, ...]:
-    """The names of the parameters :func:`fit_model` fits for ``system`` by default."""
+    """The names of the parameters :func:`fit_model` can fit for ``system``."""
     return tuple(p.name for p in _parameters(system))
+
+
+def default_parameters(system: System) -> tuple[str, ...]:
+    """The names of the parameters :func:`fit_model` fits for ``system`` when none are
+    named: all but a car's ``wheelbase``, which trades off with ``steering_gain``."""
+    return tuple(p.name for p in _parameters(system) if p.default)
 
 
 def _choose(system: System, params: Sequence[str] | str | None) -> tuple[_Param, ...]:
     """The parameters to fit: all identifiable ones, or the named subset (checked)."""
     every = _parameters(system)
     if params is None:
-        return every
+        return tuple(p for p in every if p.default)
     names = [params] if isinstance(params, str) else list(params)
     allowed = [p.name for p in every]
     bad = [n for n in names if n not in allowed]
