@@ -15,6 +15,16 @@ from __future__ import annotations
 from wf_mujoco.sim.batch import BatchedWorlds, execute_batch
 from wf_mujoco.sim.executor import Rollout, execute
 from wf_mujoco.sim.gap import measure_gap
+from wf_mujoco.sim.identify import (
+    IdentificationData,
+    IdentifiedModel,
+    collect_data,
+    default_parameters,
+    fit_model,
+    identifiable_parameters,
+    identified_scenario,
+    identify,
+)
 from wf_mujoco.sim.mismatch import MISMATCH_KINDS, MismatchSample, MismatchSpec
 from wf_mujoco.sim.model_world import ModelWorld
 from wf_mujoco.sim.robots import adapter_for, robot_spec
@@ -28,6 +38,8 @@ __all__ = [
     "Bias",
     "Dropout",
     "GaussianNoise",
+    "IdentificationData",
+    "IdentifiedModel",
     "MismatchSample",
     "MismatchSpec",
     "ModelWorld",
@@ -39,8 +51,14 @@ __all__ = [
     "adapter_for",
     "build_scene",
     "build_world_model",
+    "collect_data",
+    "default_parameters",
     "execute",
     "execute_batch",
+    "fit_model",
+    "identifiable_parameters",
+    "identified_scenario",
+    "identify",
     "measure_gap",
     "robot_spec",
 ]
