@@ -111,17 +111,54 @@ class TrajoptResult:
         )
 
 
-def obstacle_data(obstacles) -> tuple[list[tuple[float, float, float]], list[np.ndarray]]:
-    """Discs ``(cx, cy, r)`` and convex pieces ``(V, 3)`` rows (n_x, n_y, b), n outward unit."""
-    discs, pieces = [], []
+BEVEL_TURN = 4.0 * math.pi / 9.0
+"""rad (80°): :func:`obstacle_data` bevels the corners of convex pieces that turn more
+(right angles and sharper)."""
+
+
+def _piece_rows(v: np.ndarray, bevel: bool) -> np.ndarray:
+    """``(V, 3)`` rows (n_x, n_y, b) of a convex CCW polygon ``v`` ``(V, 2)``, plus the
+    bevels of its sharp corners."""
+    edge = np.roll(v, -1, axis=0) - v
+    normal = np.stack([edge[:, 1], -edge[:, 0]], -1)  # outward for CCW
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    rows = np.column_stack([normal, (normal * v).sum(axis=1)])
+    if bevel:
+        before = np.roll(normal, 1, axis=0)  # edge i − 1 ends at vertex i
+        sharp = (before * normal).sum(axis=1) < math.cos(BEVEL_TURN)
+        mid = before[sharp] + normal[sharp]
+        mid /= np.linalg.norm(mid, axis=1, keepdims=True)
+        rows = np.vstack([rows, np.column_stack([mid, (mid * v[sharp]).sum(axis=1)])])
+    return rows
+
+
+def obstacle_data(
+    obstacles, *, bevel: bool = False, rectangle: tuple[float, float, float] | None = None
+) -> tuple[list[tuple[float, float, float]], list[np.ndarray]]:
+    """Discs ``(cx, cy, r)`` and convex pieces ``(V, 3)`` rows (n_x, n_y, b), n outward unit.
+
+    Args:
+        obstacles: Box, Polygon and Disc obstacles or ``(cx, cy, r)`` discs.
+        bevel: every corner of a piece that turns by more than :data:`BEVEL_TURN` also
+            gets its supporting line normal to the corner's bisector (rows after the
+            edges'). The piece is the same set, but the region the distance constraint
+            keeps out, max_e z_e < ρ, loses its mitre: at a corner of interior angle α
+            the mitre reaches ρ / sin(α/2) from the vertex (2.6 ρ at the 45° corners
+            where the convex pieces of a non-convex polygon meet), the bevel ρ. It
+            stays conservative (each z_e is at most the distance to the piece).
+        rectangle: ``(h_x, h_y, offset)`` of a body that never turns, the axis-aligned
+            rectangle [offset − h_x, offset + h_x] × [−h_y, h_y] about the reference
+            point (:attr:`BodyDiscs.half_extents`): the obstacles come back as the sets
+            the reference point must avoid, exact Minkowski sums for the pieces and,
+            for a disc, the box of half sides (h_x + r, h_y + r) (it holds the rounded
+            sum); use them with a cover of one point.
+    """
+    circles: list[tuple[float, float, float]] = []
+    polygons: list[np.ndarray] = []
     for ob in obstacles:
         if isinstance(ob, Obstacle):
-            discs += [tuple(float(v) for v in c) for c in ob.circles]
-            for v in ob.convex_pieces:
-                edge = np.roll(v, -1, axis=0) - v
-                normal = np.stack([edge[:, 1], -edge[:, 0]], -1)  # outward for CCW
-                normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-                pieces.append(np.column_stack([normal, (normal * v).sum(axis=1)]))
+            circles += [tuple(float(v) for v in c) for c in ob.circles]
+            polygons += [np.asarray(v, dtype=float) for v in ob.convex_pieces]
             continue
         try:
             cx, cy, r = (float(x) for x in ob)
@@ -131,8 +168,21 @@ def obstacle_data(obstacles) -> tuple[list[tuple[float, float, float]], list[np.
             raise ConfigError(
                 f"obstacle {ob!r} is invalid; give Box, Polygon, Disc or (cx, cy, r) with r >= 0"
             )
-        discs.append((cx, cy, r))
-    return discs, pieces
+        circles.append((cx, cy, r))
+    if rectangle is not None:
+        from scipy.spatial import ConvexHull
+
+        hx, hy, off = (float(v) for v in rectangle)
+        corners = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+        body = corners * [hx, hy] - [off, 0.0]  # the corners of −R
+        summed = []
+        for v in polygons:
+            pts = (v[:, None, :] + body[None]).reshape(-1, 2)
+            summed.append(pts[ConvexHull(pts).vertices])  # counter-clockwise in 2-D
+        for cx, cy, r in circles:
+            summed.append(np.array([cx - off, cy]) + corners * [hx + r, hy + r])
+        polygons, circles = summed, []
+    return circles, [_piece_rows(v, bevel) for v in polygons]
 
 
 def obstacle_constraints(
