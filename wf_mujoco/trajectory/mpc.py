@@ -204,6 +204,7 @@ class NonlinearMPC(RecedingHorizonPlan):
             "ipopt.warm_start_mult_bound_push": 1e-6,
         }
         warm |= {f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()}
+        self._warm_options = warm
         self._cold = ca.nlpsol("mpc_cold", "ipopt", self._nlp, base)
         self._warm = ca.nlpsol("mpc_warm", "ipopt", self._nlp, warm)
         self.build_time = time.perf_counter() - t0
