@@ -123,6 +123,8 @@ class NonlinearMPC(RecedingHorizonPlan):
     Attributes:
         solve_times: per world, the wall time [s] of every solve (for benchmarks; not
             in the rollout info, which must not depend on the machine).
+        solve_cpu_times: the same in CPU seconds of the process (a loaded machine
+            inflates wall times more than these).
         build_time: seconds spent building the program and its two solvers.
     """
 
@@ -300,6 +302,7 @@ class NonlinearMPC(RecedingHorizonPlan):
     def reset(self, batch: int = 1) -> None:
         super().reset(batch)
         self.solve_times: list[list[float]] = [[] for _ in range(batch)]
+        self.solve_cpu_times: list[list[float]] = [[] for _ in range(batch)]
         self._iterations: list[list[int]] = [[] for _ in range(batch)]
         self._max_slack = np.zeros(batch)
         self._softened = np.zeros(batch, dtype=int)
@@ -331,7 +334,7 @@ class NonlinearMPC(RecedingHorizonPlan):
         w0 = np.concatenate([a.T.ravel() for a in (guess.xs, guess.us, guess.ss)])
         lam_x0 = np.concatenate([a.T.ravel() for a in guess.lam[:3]])
         lam_g0 = np.concatenate([a.T.ravel() for a in guess.lam[3:]])
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             sol = solver(
                 x0=w0,
@@ -344,10 +347,10 @@ class NonlinearMPC(RecedingHorizonPlan):
                 lam_g0=lam_g0,
             )
         except RuntimeError as exc:
-            self.solve_times[b].append(time.perf_counter() - t0)
+            self._timed(b, t0, c0)
             self._iterations[b].append(0)
             return self._fallback(b, guess, t), f"solver-error: {str(exc).splitlines()[0]}", False
-        self.solve_times[b].append(time.perf_counter() - t0)
+        self._timed(b, t0, c0)
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         self._iterations[b].append(int(stats.get("iter_count", 0)))
@@ -369,6 +372,10 @@ class NonlinearMPC(RecedingHorizonPlan):
         self._max_slack[b] = max(self._max_slack[b], top)
         self._softened[b] += top > self.accept
         return self._clip(us[:, 0]), status, True
+
+    def _timed(self, b: int, t0: float, c0: float) -> None:
+        self.solve_times[b].append(time.perf_counter() - t0)
+        self.solve_cpu_times[b].append(time.process_time() - c0)
 
     # --------------------------------------------------------------- guesses
 

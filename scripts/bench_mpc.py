@@ -1,0 +1,171 @@
+"""Benchmark receding-horizon feedback: what one control period of it costs.
+
+One function per section, each returning a dict; :func:`main` runs the sections asked
+for and prints them (or one JSON object).
+
+``nmpc``: nonlinear MPC on f (:class:`wf_mujoco.trajectory.mpc.NonlinearMPC`, N = 20
+intervals of Δt = 0.1 s by default) in closed loop in MuJoCo: per scenario one nominal
+``TrueWorld`` (seed 0, no mismatch) with perfect state feedback, for ``--periods``
+control periods or until the rollout ends (goal, collision, the scenario's horizon).
+Every period is one ipopt solve, warm-started from the previous one. Reported per
+scenario: the median, 95th percentile and largest solve wall time and their ratios to
+the control period (targets, on open-field and bug-trap: median ≤ 0.5, p95 ≤ 1.0), the
+same percentiles in process CPU time (a loaded machine inflates wall time more), mean
+and largest ipopt iterations, fallbacks (failed solves), the rollout's status and time,
+and the plan's build time. The machine's load average is recorded before and after:
+wall times measured beside other work are not the solver's.
+
+    PYTHONPATH=. python scripts/bench_mpc.py
+    PYTHONPATH=. python scripts/bench_mpc.py --scenarios open-field bug-trap --periods 400
+    PYTHONPATH=. python scripts/bench_mpc.py --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from wf_mujoco import scenarios
+from wf_mujoco.sensing.base import PerfectState
+from wf_mujoco.sim.executor import execute
+from wf_mujoco.sim.world import TrueWorld
+from wf_mujoco.trajectory.mpc import NonlinearMPC
+
+NMPC_SCENARIOS = ("open-field", "bug-trap", "dubins-corridor", "diff-drive-maze", "canyon-landing")
+TARGETS = {"open-field", "bug-trap"}
+"""The scenarios the solve-time targets are stated for."""
+MEDIAN_TARGET, P95_TARGET = 0.5, 1.0
+"""Targets as fractions of the control period."""
+
+
+def _percentiles(seconds: Sequence[float]) -> dict[str, float]:
+    ms = 1e3 * np.asarray(seconds, dtype=float)
+    if not len(ms):
+        return {"median_ms": float("nan"), "p95_ms": float("nan"), "max_ms": float("nan")}
+    return {
+        "median_ms": float(np.median(ms)),
+        "p95_ms": float(np.percentile(ms, 95)),
+        "max_ms": float(ms.max()),
+    }
+
+
+def bench_nmpc(
+    names: Sequence[str] = NMPC_SCENARIOS,
+    *,
+    periods: int | None = None,
+    horizon: int = 20,
+    dt: float = 0.1,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """The ``nmpc`` section: one closed loop per scenario (the module's docstring)."""
+    rows = []
+    for name in names:
+        sc = scenarios.load(name)
+        period = sc.true_world.control_period
+        plan = NonlinearMPC(sc, horizon=horizon, dt=dt)
+        seconds = None if periods is None else min(periods * period, sc.true_world.horizon)
+        t0 = time.perf_counter()
+        rollout = execute(TrueWorld(sc, seed=seed), plan, PerfectState(), horizon=seconds)
+        loop_s = time.perf_counter() - t0
+        info = rollout.info["plan_info"]
+        wall = _percentiles(plan.solve_times[0])
+        cpu = _percentiles(plan.solve_cpu_times[0])
+        row = {
+            "scenario": name,
+            "system": sc.system.name,
+            "control_period_s": period,
+            "periods": rollout.steps,
+            "solves": info["solves"],
+            **wall,
+            "median_ratio": wall["median_ms"] / (1e3 * period),
+            "p95_ratio": wall["p95_ms"] / (1e3 * period),
+            "cpu_median_ms": cpu["median_ms"],
+            "cpu_p95_ms": cpu["p95_ms"],
+            "iterations_mean": info["iterations"] / max(info["solves"], 1),
+            "iterations_max": info["max_iterations"],
+            "fallbacks": info["fallbacks"],
+            "max_slack": info["max_slack"],
+            "status": rollout.status,
+            "goal": rollout.success,
+            "time_s": float(rollout.times[-1]),
+            "build_s": plan.build_time,
+            "loop_s": loop_s,
+        }
+        if name in TARGETS:
+            row["target_met"] = bool(
+                row["median_ratio"] <= MEDIAN_TARGET and row["p95_ratio"] <= P95_TARGET
+            )
+        rows.append(row)
+    return {"horizon": horizon, "dt": dt, "seed": seed, "scenarios": rows}
+
+
+def _print_nmpc(section: dict[str, Any]) -> None:
+    print(
+        f"nmpc: N = {section['horizon']}, dt = {section['dt']} s, TrueWorld seed {section['seed']}"
+    )
+    head = (
+        f"  {'scenario':<16} {'median':>8} {'p95':>8} {'max':>8} {'med/T':>6} {'p95/T':>6} "
+        f"{'cpu med':>8} {'cpu p95':>8} {'iters':>6} {'fb':>4}  result"
+    )
+    print(head)
+    for r in section["scenarios"]:
+        target = ""
+        if "target_met" in r:
+            target = "  target met" if r["target_met"] else "  target NOT met"
+        print(
+            f"  {r['scenario']:<16} {r['median_ms']:6.1f}ms {r['p95_ms']:6.1f}ms "
+            f"{r['max_ms']:6.1f}ms {r['median_ratio']:6.2f} {r['p95_ratio']:6.2f} "
+            f"{r['cpu_median_ms']:6.1f}ms {r['cpu_p95_ms']:6.1f}ms "
+            f"{r['iterations_mean']:6.1f} {r['fallbacks']:4d}  "
+            f"{r['status']} at {r['time_s']:.2f} s ({r['periods']} periods){target}"
+        )
+
+
+SECTIONS = {"nmpc": (bench_nmpc, _print_nmpc)}
+"""Section name → (measure, print); the later sections join here."""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--sections", nargs="+", default=list(SECTIONS), choices=list(SECTIONS), help="sections"
+    )
+    parser.add_argument(
+        "--scenarios", nargs="+", default=list(NMPC_SCENARIOS), help="scenario names (nmpc)"
+    )
+    parser.add_argument(
+        "--periods", type=int, default=None, help="control periods at most (default: to the end)"
+    )
+    parser.add_argument("--horizon", type=int, default=20, help="N intervals (nmpc)")
+    parser.add_argument("--dt", type=float, default=0.1, help="interval Δt [s] (nmpc)")
+    parser.add_argument("--seed", type=int, default=0, help="the true worlds' seed")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args(argv)
+    if args.periods is not None and args.periods < 1:
+        parser.error("--periods must be a whole number >= 1")
+    out: dict[str, Any] = {"cpus": os.cpu_count(), "load_before": list(os.getloadavg())}
+    if "nmpc" in args.sections:
+        out["nmpc"] = bench_nmpc(
+            args.scenarios, periods=args.periods, horizon=args.horizon, dt=args.dt, seed=args.seed
+        )
+    out["load_after"] = list(os.getloadavg())
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(
+        f"{out['cpus']} CPUs, load average {out['load_before'][0]:.2f} before, "
+        f"{out['load_after'][0]:.2f} after"
+    )
+    for name in args.sections:
+        SECTIONS[name][1](out[name])
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
