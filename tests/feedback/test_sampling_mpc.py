@@ -277,3 +277,21 @@ def test_horizon_of_whole_control_periods():
 def test_bad_parameters_are_one_line_config_errors(params, words):
     with pytest.raises(ConfigError, match=words):
         SamplingMPC(scenarios.load("bug-trap"), **params)
+
+
+def test_bench_script_smoke(capsys):
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "bench_sampling_mpc.py"
+    spec = importlib.util.spec_from_file_location("bench_sampling_mpc", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    args = ["--scenarios", "canyon-landing", "--periods", "3", "--rollout-horizon", "0.1"]
+    result = module.main([*args, "--samples", "2", "--plan-horizon", "2", "--knots", "1", "--json"])
+    assert json.loads(capsys.readouterr().out) == json.loads(json.dumps(result))
+    row = result["scenarios"]["canyon-landing"]
+    assert row["rate"]["physics_steps"] == 3 * 2 * 2 * 25
+    assert row["rate"]["ratio"] > 0 and row["closed_loop"]["periods"] == 2
+    assert row["closed_loop"]["physics_steps"] == 2 * 2 * 2 * 25

@@ -81,8 +81,9 @@ def knot_weights(periods: int, knots: int, interpolation: str) -> np.ndarray:
 
 
 def _whole(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-        raise ConfigError(f"{name}={value!r} is invalid; choose an integer >= {low}")
+    number = isinstance(value, int | float | np.integer) and not isinstance(value, bool)
+    if not number or not np.isfinite(value) or value != int(value) or value < low:
+        raise ConfigError(f"{name}={value!r} is invalid; choose a whole number >= {low}")
     return int(value)
 
 
@@ -112,7 +113,8 @@ def _yaw(quat: np.ndarray) -> float:
 
 
 class SamplingMPC(RecedingHorizonPlan):
-    """Predictive sampling on the planner's MuJoCo model (see the module's docstring).
+    """Predictive sampling (MuJoCo MPC's sampling planner) on the planner's own MuJoCo
+    model of the robot: K rolled-out candidates per period, the best one's first action.
 
     Args:
         scenario: the Scenario; its robot is compiled as the planner's model.
@@ -130,6 +132,11 @@ class SamplingMPC(RecedingHorizonPlan):
         hidden: "predicted" or "rest" (see the module's docstring).
         reference, speed: the base's reference (:class:`RecedingHorizonPlan`).
         action_weight, terminal_weight: the :class:`HorizonCost`'s, unless ``cost``.
+            R is a tenth of the cost's default: over a horizon of half a second the
+            tracking error a lag builds is small, and at R = 0.1 the cheapest plan for
+            a robot whose cruise speed is well inside its bounds (the differential
+            drive: 0.21 m/s at 60 % of its wheel speed) is to trail the reference at
+            about 60 % of its speed.
         cost: a :class:`HorizonCost` to use instead.
 
     Attributes:
@@ -148,15 +155,15 @@ class SamplingMPC(RecedingHorizonPlan):
         horizon: int = 10,
         dt: float | None = None,
         knots: int = 3,
-        interpolation: str = "zero",
-        noise: float = 0.2,
+        interpolation: str = "linear",
+        noise: float = 0.15,
         collision_weight: float = 1.0,
         seed: int = 0,
         nthread: int = 1,
         hidden: str = "predicted",
         reference: str = "path",
         speed: float | None = None,
-        action_weight: float = 0.1,
+        action_weight: float = 0.01,
         terminal_weight: float = 5.0,
         cost: HorizonCost | None = None,
     ):
