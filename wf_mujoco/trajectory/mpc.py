@@ -3,43 +3,62 @@
 Every control period, per world, :class:`NonlinearMPC` solves one nonlinear program by
 direct multiple shooting (CasADi, ipopt) over N intervals of Δt from the estimate x̂:
 
-- nodes X_0..X_N and actions U_0..U_{N−1} (held over an interval, within the action
-  bounds); X_0 = x̂ and X_{k+1} = RK4(X_k, U_k, Δt) with ``substeps`` substeps (exact
-  for the double integrator and the lander, whose f is linear in u with constant
-  acceleration);
+- nodes X_0..X_N and actions U_0..U_{N−1} (each held over its interval, within the
+  action bounds); X_0 = x̂ and X_{k+1} = RK4(X_k, U_k, Δt) with ``substeps`` substeps
+  (exact for the double integrator and the lander: their states are quadratic in time
+  under a constant action);
 - the cost of :class:`~wf_mujoco.feedback.receding.HorizonCost` toward the reference of
   :class:`~wf_mujoco.feedback.receding.RecedingHorizonPlan` (:func:`horizon_cost_casadi`),
-  plus ``soft_weight`` Σ (s + s²) over the slacks s ≥ 0 below;
-- at the nodes 1..N, the obstacle rows of trajectory optimisation
-  (:func:`~wf_mujoco.trajectory.trajopt.obstacle_constraints`: the robot's cover discs,
-  discs exactly, convex pieces through the conservative smooth max, the workspace
-  shrunk, all grown by ``margin``) and the finite state bounds, each made soft, c + s ≥ 0:
-  a state pushed inside a margin (or an obstacle) by a disturbance never makes the
-  program infeasible, it only costs.
+  plus ``soft_weight`` Σ (s + s²) over the slacks below;
+- at the nodes 1..N, the distance rows of trajectory optimisation
+  (:func:`~wf_mujoco.trajectory.trajopt.obstacle_constraints`: the robot's cover discs
+  (:func:`~wf_mujoco.trajectory.smoothing.body_discs`), disc obstacles exactly, convex
+  pieces through the conservative smooth max, the workspace shrunk, all grown by
+  ``margin``) and the finite state bounds (speed limits), each made soft, c + s ≥ 0 with
+  its own slack s ≥ 0: a state pushed inside a margin, or an obstacle, by a disturbance
+  never makes the program infeasible, it only costs. Disc rows, |c − c_o|² − R² ≥ 0,
+  are divided by 2R so that every clearance and slack reads in metres (m/s for speeds).
+
+Three choices on top of trajopt's geometry, each needed by a built-in scenario:
+
+- the pieces' sharp corners are bevelled (``obstacle_data(bevel=True)``): without,
+  the mitres of the bug trap's 45° piece corners reach 2.6 ρ out and close the way
+  under the trap that the reference path takes (the puck stops there for good);
+- ``sharpness`` β = 60 /m (trajopt's 20): the smooth max costs up to log(V)/β of extra
+  clearance, 0.10 m at β = 20 for a bevelled box, which shuts the maze's 0.55 m gap by
+  its pillar to the 0.4 m robot;
+- a body that never turns (the lander) keeps its exact rectangle
+  (``obstacle_data(rectangle=...)``, Minkowski sums, as smoothing does): its cover
+  disc (0.64 m) cannot come down to canyon-landing's goal, 0.1 m above the pad.
 
 The program is built once per plan with x̂ and the reference as parameters; the plan
-applies U_0. Between solves the previous solution is the warm start (primal and dual):
-shifted by the time elapsed since it was computed, τ, which is σ = τ / Δt intervals
-(linear interpolation of every node's values for a fractional σ: with the built-ins'
-0.05 s control period and Δt = 0.1 s each period shifts by half an interval; past the
-end the last interval is repeated: the states by one more step of f under the last
-action, the rest by the last column), then re-anchored on x̂: angles moved by whole
-turns to x̂'s branch, X_0 := x̂ and the difference tapered to zero over the horizon.
-The first solve of a world starts cold from a rollout of f from x̂ under the
-reference's implied actions (least squares of f(r_k, u) against its finite
-differences): a car at rest cannot steer (∂f/∂φ = 0) and a lander at rest falls, so a
-rest rollout would start Newton from a degenerate linearisation.
+applies U_0 (clipped to the bounds). Warm start: the previous accepted solution (primal
+and dual), shifted by the time τ elapsed since it was computed, σ = τ / Δt intervals.
+A control period may be shorter than Δt (0.05 s against 0.1 s on the built-ins): every
+period is solved, and a fractional σ interpolates every node's values linearly (the
+actions too: the mean of the old piecewise-constant action over the new interval).
+Past the end the last interval is repeated: the states by one more step of f under the
+last action, the rest by the last column. Then it is re-anchored on x̂: angles moved by
+whole turns to x̂'s branch, X_0 := x̂ and the difference tapered to zero over the
+horizon, slacks raised where the moved states need them. The first solve of a world
+starts cold from a rollout of f from x̂ under the reference's implied actions (least
+squares of f(r_k, u) against the reference's finite differences), not from rest: a car
+at rest cannot steer (∂f/∂φ = 0) and a lander at rest falls.
 
 A failed solve (ipopt's status not a success, a non-finite point, or a constraint
-violated beyond ``max(1e-6, 100 tolerance)``) is not applied: the plan falls back to the
-last good solution at the elapsed time (its action then in effect; before any good
-solution, the first guess's action) and the base class counts it; the next period
-warm-starts from that good solution again.
+violated beyond ipopt's ``constr_viol_tol``, 1e-4) is not applied: the plan falls back
+to the last accepted solution's action at the elapsed time (before any, the first
+guess's action), the base class counts it, and the next period warm-starts from that
+accepted solution again.
 
-Solver: ipopt with ``expand`` (an SX graph: no virtual-machine overhead), the exact
-Hessian and MUMPS; warm solves start at a small barrier parameter with small bound
-pushes (``warm_start_init_point``). The ``mpc_options`` defaults were measured by
-``scripts/bench_mpc.py``.
+Solver: ipopt (MUMPS, exact Hessian of the SX graph), ``tol`` 1e-4, at most 100
+iterations; warm solves with ``warm_start_init_point``, μ_0 = 1e-4, bound pushes 1e-6
+and the adaptive barrier update. Measured by ``scripts/bench_mpc.py``'s loops (README):
+the warm start (≈ 3× fewer iterations than a cold start each period), the tolerance
+(1e-6 takes 1.5× the iterations) and the adaptive μ (half the mean iterations) matter;
+a limited-memory Hessian takes 3× the iterations; μ_0 = 1e-3 twice; the other linear
+solvers are absent (MA27) or 3× slower per iteration (SPRAL); sqpmethod with qrqp did
+not converge.
 """
 
 from __future__ import annotations
@@ -97,7 +116,7 @@ class _Solution:
 
 
 class NonlinearMPC(RecedingHorizonPlan):
-    """Nonlinear MPC on f by multiple shooting, ipopt, warm-started (module docstring).
+    """Nonlinear MPC on f: multiple shooting re-solved by ipopt every period, warm-started.
 
     For the cars (simple, Dubins, Reeds–Shepp), the differential drive, the double
     integrator and the lander; the lander's on/off thrusters are relaxed to throttles in
@@ -171,6 +190,8 @@ class NonlinearMPC(RecedingHorizonPlan):
             if not ok or not math.isfinite(value) or value < 0 or (key != "margin" and value == 0):
                 above = ">= 0" if key == "margin" else "> 0"
                 raise ConfigError(f"{key}={value!r} is invalid; choose a finite {key} {above}")
+        if ipopt_options is not None and not isinstance(ipopt_options, dict):
+            raise ConfigError(f"ipopt_options={ipopt_options!r} is invalid; give a table")
         if cost is None:
             cost = HorizonCost(
                 system,
@@ -200,6 +221,7 @@ class NonlinearMPC(RecedingHorizonPlan):
         base |= {f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()}
         warm = base | {
             "ipopt.warm_start_init_point": "yes",
+            "ipopt.mu_strategy": "adaptive",
             "ipopt.mu_init": 1e-4,
             "ipopt.warm_start_bound_push": 1e-6,
             "ipopt.warm_start_slack_bound_push": 1e-6,
@@ -207,8 +229,15 @@ class NonlinearMPC(RecedingHorizonPlan):
         }
         warm |= {f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()}
         self._warm_options = warm
-        self._cold = ca.nlpsol("mpc_cold", "ipopt", self._nlp, base)
-        self._warm = ca.nlpsol("mpc_warm", "ipopt", self._nlp, warm)
+        try:
+            self._cold = ca.nlpsol("mpc_cold", "ipopt", self._nlp, base)
+            self._warm = ca.nlpsol("mpc_warm", "ipopt", self._nlp, warm)
+        except RuntimeError as exc:
+            lines = [ln for ln in str(exc).splitlines() if ln.strip()]
+            raise ConfigError(
+                f"ipopt_options={ipopt_options!r} were refused ({lines[-1] if lines else exc}); "
+                "give ipopt option names without the 'ipopt.' prefix"
+            ) from None
         self.build_time = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ building
