@@ -32,7 +32,19 @@ Names:
   scaling, then a tracker (``tracker = "tvlqr" | "stanley" | "pure-pursuit"``); a step
   that fails names itself;
 - ``trajopt``: one-shot trajectory optimisation (CasADi, ipopt), warm-started from the
-  pipeline's trajectory, tracked by TVLQR;
+  pipeline's trajectory, tracked by TVLQR (or replayed blindly: ``execution =
+  "open-loop"``);
+- ``mpc``: nonlinear model predictive control on f (III-C, "dynamic replanning as
+  feedback"): N intervals of Δt by multiple shooting (CasADi, ipopt), re-solved every
+  control period from the estimate, warm-started from the previous solution shifted,
+  toward the grid path's reference (``reference = "path"``) or the goal (``"goal"``),
+  obstacles as soft distance constraints with a ``margin``; the lander's thrusters
+  relaxed to [0, 1]; a failed solve falls back to the previous solution, counted
+  (:class:`~wf_mujoco.trajectory.mpc.NonlinearMPC`);
+- ``sampling-mpc``: predictive sampling on the planner's nominal MuJoCo model: each
+  period K action sequences (the previous best shifted, and Gaussian perturbations of
+  its spline knots) rolled out with ``mujoco.rollout``, scored by the same cost, the
+  best one's first action applied (:class:`~wf_mujoco.feedback.sampling_mpc.SamplingMPC`);
 - ``value-iteration``: the greedy plan of eq. (8) on the cost-to-go G* computed by value
   iteration with multilinear interpolation, eqs. (9)–(10), for the planar double
   integrator, the cars, the differential drive and the lander (parameters ``cells``,
@@ -43,6 +55,10 @@ Names:
   then commit to ``task`` (a plan name, default ``replanning``: it re-plans should the
   estimate jump after the commit; with ``task_params``) built from the winning mode
   (parameters of :class:`~wf_mujoco.sensing.localize.Localize`).
+
+Every plan also takes ``model = "identified"`` (with an ``identification`` table): it is
+then built, per world, on f identified in that world
+(:mod:`wf_mujoco.assembly.identified`).
 """
 
 from __future__ import annotations
@@ -65,12 +81,14 @@ from wf_mujoco.feedback.reference import (
     system_tracker,
     turning_radius,
 )
+from wf_mujoco.feedback.sampling_mpc import SamplingMPC
 from wf_mujoco.feedback.trackers import PDTracker, PurePursuit
 from wf_mujoco.feedback.triangulation import TriangulationPlan
 from wf_mujoco.feedback.value_iteration import SCENARIO_REQUIRES, scenario_value_function
 from wf_mujoco.planning import PLANNERS
 from wf_mujoco.registry import Entry, Registry, factory_parameters
 from wf_mujoco.sensing.localize import Localize
+from wf_mujoco.trajectory.mpc import NonlinearMPC
 from wf_mujoco.trajectory.plans import pipeline_plan, trajopt_plan
 from wf_mujoco.trajectory.tracking import TVLQR, Stanley
 
@@ -284,6 +302,22 @@ def _planner(scenario, *, planner: str = "rrt", **params: Any) -> Plan:
 _TRACKER_CLASSES = (TVLQR, Stanley, PurePursuit)
 PLANS.register("pipeline", pipeline_plan, requires=TRACKED, params_from=_TRACKER_CLASSES)
 PLANS.register("trajopt", trajopt_plan, requires=TRACKED, params_from=_TRACKER_CLASSES)
+
+
+@PLANS.register(
+    "mpc",
+    requires=("car|point-mass|differential", "planar", "!trailers"),
+    params_from=((NonlinearMPC, 2),),
+)
+def _mpc(scenario, **params: Any) -> Plan:
+    """III-C: nonlinear MPC on f (CasADi multiple shooting, ipopt), re-solved each period."""
+    return NonlinearMPC(scenario, **params)
+
+
+@PLANS.register("sampling-mpc", params_from=((SamplingMPC, 2),))
+def _sampling_mpc(scenario, **params: Any) -> Plan:
+    """III-C: predictive sampling on the planner's nominal MuJoCo model, each period."""
+    return SamplingMPC(scenario, **params)
 
 
 @PLANS.register("localize", requires=("wheeled",), params_from=((Localize, 2),))
