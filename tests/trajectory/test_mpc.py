@@ -185,7 +185,7 @@ def test_mujoco_smoke():
     assert info["solves"] == rollout.steps == 10
     assert info["fallbacks"] == 0
     assert info["status_counts"] == {"Solve_Succeeded": 10}
-    assert info["iterations"] >= 10 and info["max_slack"] < 1e-6
+    assert info["iterations"] >= 10 and info["max_slack"] == 0.0
     assert "relaxed" not in info
     assert not any("time" in key for key in info)  # wall times stay out of the record
 

@@ -139,6 +139,12 @@ class NonlinearMPC(RecedingHorizonPlan):
         max_iter: ipopt's ``max_iter`` per solve.
         ipopt_options: more ``ipopt.*`` options (both the cold and the warm solver).
 
+    Rollout info, beyond the base class's solves, fallbacks and ipopt statuses:
+    ``iterations`` (ipopt's, in all) and ``max_iterations`` (of one solve),
+    ``max_slack`` (the largest slack of an accepted solve, m or m/s, to 1 µm),
+    ``softened`` (accepted solves with a slack above 1e-4) and, for the lander,
+    ``relaxed``. No wall times: the record must not depend on the machine.
+
     Attributes:
         solve_times: per world, the wall time [s] of every solve (for benchmarks; not
             in the rollout info, which must not depend on the machine).
@@ -342,7 +348,8 @@ class NonlinearMPC(RecedingHorizonPlan):
         info |= {
             "iterations": int(sum(iters)),
             "max_iterations": int(max(iters, default=0)),
-            "max_slack": float(self._max_slack[i]),
+            # to the micrometre: interior-point residues (1e-8) are not a softened row
+            "max_slack": round(float(self._max_slack[i]), 6),
             "softened": int(self._softened[i]),
         }
         if self.relaxed:
