@@ -18,6 +18,13 @@ wall times measured beside other work are not the solver's.
     PYTHONPATH=. python scripts/bench_mpc.py
     PYTHONPATH=. python scripts/bench_mpc.py --scenarios open-field bug-trap --periods 400
     PYTHONPATH=. python scripts/bench_mpc.py --json
+
+``nmpc-options`` (``--sections nmpc-options``): the same loops on open-field and
+bug-trap for ``--periods`` (default 300) periods under solver variants (cold every
+period, tol 1e-6, monotone μ, μ_0 = 1e-3, a limited-memory Hessian, β = 20): CPU
+time and ipopt iterations per solve, the figures behind the MPC's defaults.
+
+    PYTHONPATH=. python scripts/bench_mpc.py --sections nmpc-options
 """
 
 from __future__ import annotations
@@ -53,6 +60,13 @@ def _percentiles(seconds: Sequence[float]) -> dict[str, float]:
         "p95_ms": float(np.percentile(ms, 95)),
         "max_ms": float(ms.max()),
     }
+
+
+def _status(rollout, seconds: float | None, sc) -> str:
+    """The rollout's status, "cut" when it was stopped by ``--periods``."""
+    if rollout.status == "timeout" and seconds is not None and seconds < sc.true_world.horizon:
+        return "cut"
+    return rollout.status
 
 
 def bench_nmpc(
@@ -91,7 +105,7 @@ def bench_nmpc(
             "iterations_max": info["max_iterations"],
             "fallbacks": info["fallbacks"],
             "max_slack": info["max_slack"],
-            "status": rollout.status,
+            "status": _status(rollout, seconds, sc),
             "goal": rollout.success,
             "time_s": float(rollout.times[-1]),
             "build_s": plan.build_time,
@@ -127,14 +141,98 @@ def _print_nmpc(section: dict[str, Any]) -> None:
         )
 
 
-SECTIONS = {"nmpc": (bench_nmpc, _print_nmpc)}
+class _ColdEveryPeriod(NonlinearMPC):
+    """The MPC without its warm start: every period from the rollout of f, cold."""
+
+    def _solve(self, b, x, refs, t):
+        self._last[b] = None
+        return super()._solve(b, x, refs, t)
+
+
+NMPC_OPTIONS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "cold every period": {"cold": True},
+    "tol 1e-6": {"tolerance": 1e-6},
+    "monotone mu": {"ipopt_options": {"mu_strategy": "monotone"}},
+    "mu_init 1e-3": {"ipopt_options": {"mu_init": 1e-3}},
+    "limited-memory": {"ipopt_options": {"hessian_approximation": "limited-memory"}},
+    "sharpness 20": {"sharpness": 20.0},
+}
+"""Variants of the ``nmpc-options`` section: NonlinearMPC parameters."""
+
+
+def bench_nmpc_options(
+    names: Sequence[str] = ("open-field", "bug-trap"),
+    *,
+    periods: int | None = 300,
+    seed: int = 0,
+    variants: Sequence[str] = tuple(NMPC_OPTIONS),
+) -> dict[str, Any]:
+    """The ``nmpc-options`` section: the same closed loops as ``nmpc`` for ``periods``
+    periods under each solver variant; iterations are the machine-independent figure."""
+    rows = []
+    for variant in variants:
+        params = dict(NMPC_OPTIONS[variant])
+        make = _ColdEveryPeriod if params.pop("cold", False) else NonlinearMPC
+        for name in names:
+            sc = scenarios.load(name)
+            plan = make(sc, **params)
+            seconds = (
+                None
+                if periods is None
+                else min(periods * sc.true_world.control_period, sc.true_world.horizon)
+            )
+            rollout = execute(TrueWorld(sc, seed=seed), plan, PerfectState(), horizon=seconds)
+            info = rollout.info["plan_info"]
+            iters = np.array(plan._iterations[0]) if plan._iterations[0] else np.zeros(1)
+            cpu = _percentiles(plan.solve_cpu_times[0])
+            rows.append(
+                {
+                    "variant": variant,
+                    "scenario": name,
+                    "periods": rollout.steps,
+                    "cpu_median_ms": cpu["median_ms"],
+                    "cpu_p95_ms": cpu["p95_ms"],
+                    "iterations_mean": float(iters.mean()),
+                    "iterations_p95": float(np.percentile(iters, 95)),
+                    "iterations_max": int(iters.max()),
+                    "fallbacks": info["fallbacks"],
+                    "status": _status(rollout, seconds, sc),
+                }
+            )
+    return {"periods": periods, "seed": seed, "rows": rows}
+
+
+def _print_nmpc_options(section: dict[str, Any]) -> None:
+    print(f"nmpc-options: {section['periods']} periods, TrueWorld seed {section['seed']}")
+    print(
+        f"  {'variant':<18} {'scenario':<11} {'cpu med':>8} {'cpu p95':>8} "
+        f"{'iters':>6} {'p95':>5} {'max':>5} {'fb':>4}"
+    )
+    for r in section["rows"]:
+        print(
+            f"  {r['variant']:<18} {r['scenario']:<11} {r['cpu_median_ms']:6.1f}ms "
+            f"{r['cpu_p95_ms']:6.1f}ms {r['iterations_mean']:6.1f} {r['iterations_p95']:5.0f} "
+            f"{r['iterations_max']:5d} {r['fallbacks']:4d}  {r['status']}"
+        )
+
+
+SECTIONS = {
+    "nmpc": (bench_nmpc, _print_nmpc),
+    "nmpc-options": (bench_nmpc_options, _print_nmpc_options),
+}
 """Section name → (measure, print); the later sections join here."""
+DEFAULT_SECTIONS = ("nmpc",)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--sections", nargs="+", default=list(SECTIONS), choices=list(SECTIONS), help="sections"
+        "--sections",
+        nargs="+",
+        default=list(DEFAULT_SECTIONS),
+        choices=list(SECTIONS),
+        help="sections (nmpc-options: solver variants, slower)",
     )
     parser.add_argument(
         "--scenarios", nargs="+", default=list(NMPC_SCENARIOS), help="scenario names (nmpc)"
@@ -153,6 +251,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if "nmpc" in args.sections:
         out["nmpc"] = bench_nmpc(
             args.scenarios, periods=args.periods, horizon=args.horizon, dt=args.dt, seed=args.seed
+        )
+    if "nmpc-options" in args.sections:
+        out["nmpc-options"] = bench_nmpc_options(
+            [n for n in args.scenarios if n in TARGETS] or args.scenarios[:1],
+            periods=300 if args.periods is None else args.periods,
+            seed=args.seed,
         )
     out["load_after"] = list(os.getloadavg())
     if args.json:

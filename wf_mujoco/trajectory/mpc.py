@@ -53,12 +53,13 @@ accepted solution again.
 
 Solver: ipopt (MUMPS, exact Hessian of the SX graph), ``tol`` 1e-4, at most 100
 iterations; warm solves with ``warm_start_init_point``, μ_0 = 1e-4, bound pushes 1e-6
-and the adaptive barrier update. Measured by ``scripts/bench_mpc.py``'s loops (README):
-the warm start (≈ 3× fewer iterations than a cold start each period), the tolerance
-(1e-6 takes 1.5× the iterations) and the adaptive μ (half the mean iterations) matter;
-a limited-memory Hessian takes 3× the iterations; μ_0 = 1e-3 twice; the other linear
-solvers are absent (MA27) or 3× slower per iteration (SPRAL); sqpmethod with qrqp did
-not converge.
+and the adaptive barrier update. Measured in MuJoCo closed loops
+(``scripts/bench_mpc.py --sections nmpc-options``), in ipopt iterations per solve:
+the warm start (a cold start every period takes 4–5× the iterations), the adaptive μ
+(monotone: 1.4–1.8×) and the tolerance (1e-6: up to 1.4×) matter; a limited-memory
+Hessian takes 4–6×; the other linear solvers are absent (MA27) or 3× slower per
+iteration (SPRAL); sqpmethod with qrqp did not converge; fatrop without its structure
+detection is 18× slower.
 """
 
 from __future__ import annotations
