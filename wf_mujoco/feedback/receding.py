@@ -270,7 +270,6 @@ class RecedingHorizonPlan(Plan):
         self._u = np.tile(_rest(self.system), (batch, 1))
         self._statuses: list[list[str]] = [[] for _ in range(batch)]
         self._fallbacks = np.zeros(batch, dtype=int)
-        self._seconds = np.zeros(batch)
 
     def set_active(self, active: np.ndarray) -> None:
         self._active = np.asarray(active, dtype=bool).copy()
