@@ -14,7 +14,12 @@ Two measurements per scenario, in one process, with the plan's ``nthread`` threa
    call keeps the two under the same machine load.
 2. ``closed_loop``: a whole rollout (``--rollout-horizon`` seconds, default the
    scenario's horizon) with the plan's defaults or the given parameters: wall time per
-   control period and per rollout, the share of it in the plan, the rollout's status.
+   control period (mean; the plan's median and 95th percentile, and its CPU time) and
+   per rollout, the share of it in the plan, the rollout's status.
+
+Both rates are also given in process CPU time (``cpu_ratio``): beside other work on the
+machine wall time inflates, CPU time much less. The load average is recorded before and
+after.
 
     PYTHONPATH=. python scripts/bench_sampling_mpc.py
     PYTHONPATH=. python scripts/bench_sampling_mpc.py --scenarios bug-trap --periods 20 --json
@@ -24,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -64,7 +70,8 @@ def bench_sampling(
     Returns:
         ``{"params": ..., "scenarios": {name: {"rate": ..., "closed_loop": ...}}}``.
     """
-    out: dict[str, Any] = {"params": dict(params), "scenarios": {}}
+    out: dict[str, Any] = {"params": dict(params), "load_before": os.getloadavg()[0]}
+    out["scenarios"] = {}
     for name in names:
         sc = scenarios.load(name)
         row: dict[str, Any] = {"rate": _rate(sc, periods, seed, params)}
@@ -73,6 +80,7 @@ def bench_sampling(
         out["scenarios"][name] = row
     ratios = [r["rate"]["ratio"] for r in out["scenarios"].values()]
     out["min_ratio"] = min(ratios) if ratios else None
+    out["load_after"] = os.getloadavg()[0]
     return out
 
 
@@ -90,13 +98,14 @@ def _rate(sc, periods: int, seed: int, params: dict[str, Any]) -> dict[str, Any]
         calls.append((np.array(initial), np.array(actions)))
         return states, sensordata
 
-    timings = {"plan_s": 0.0, "raw_s": 0.0, "steps": 0}
+    timings = {"plan_s": 0.0, "raw_s": 0.0, "plan_cpu": 0.0, "raw_cpu": 0.0, "steps": 0}
 
     def timed_action(eta, t):
         calls.clear()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         u = action(eta, t)
         timings["plan_s"] += time.perf_counter() - t0
+        timings["plan_cpu"] += time.process_time() - c0
         for initial, actions in calls:
             r, p, m = actions.shape
             ctrl = plan.adapter.ctrl(actions.reshape(r * p, m)).reshape(r, p, 1, -1)
@@ -104,9 +113,10 @@ def _rate(sc, periods: int, seed: int, params: dict[str, Any]) -> dict[str, Any]
             control = control.reshape(r, p * plan.substeps, -1)
             state = np.empty((r, plan.steps, nstate))
             sensordata = np.empty((r, plan.steps, model.nsensordata))
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             raw.rollout(model, datas, initial, control, state=state, sensordata=sensordata)
             timings["raw_s"] += time.perf_counter() - t0
+            timings["raw_cpu"] += time.process_time() - c0
             timings["steps"] += r * plan.steps
         return u
 
@@ -126,6 +136,7 @@ def _rate(sc, periods: int, seed: int, params: dict[str, Any]) -> dict[str, Any]
         "plan_steps_per_s": plan_rate,
         "raw_steps_per_s": raw_rate,
         "ratio": plan_rate / raw_rate,
+        "cpu_ratio": timings["raw_cpu"] / timings["plan_cpu"],
         "plan_ms_per_period": 1e3 * timings["plan_s"] / max(1, rollout.steps),
         "raw_ms_per_period": 1e3 * timings["raw_s"] / max(1, rollout.steps),
     }
@@ -134,12 +145,14 @@ def _rate(sc, periods: int, seed: int, params: dict[str, Any]) -> dict[str, Any]
 def _closed_loop(sc, horizon: float | None, seed: int, params: dict[str, Any]) -> dict[str, Any]:
     plan = SamplingMPC(sc, **params)
     action = plan.action
-    spent = [0.0]
+    wall_s: list[float] = []
+    cpu_s: list[float] = []
 
     def timed_action(eta, t):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         u = action(eta, t)
-        spent[0] += time.perf_counter() - t0
+        wall_s.append(time.perf_counter() - t0)
+        cpu_s.append(time.process_time() - c0)
         return u
 
     plan.action = timed_action
@@ -156,7 +169,10 @@ def _closed_loop(sc, horizon: float | None, seed: int, params: dict[str, Any]) -
         "periods": rollout.steps,
         "wall_s": wall,
         "ms_per_period": 1e3 * wall / max(1, rollout.steps),
-        "plan_share": spent[0] / wall,
+        "plan_median_ms": 1e3 * float(np.median(wall_s)) if wall_s else float("nan"),
+        "plan_p95_ms": 1e3 * float(np.percentile(wall_s, 95)) if wall_s else float("nan"),
+        "plan_cpu_ms": 1e3 * float(np.mean(cpu_s)) if cpu_s else float("nan"),
+        "plan_share": sum(wall_s) / wall,
         "physics_steps": info["physics_steps"],
         "status_counts": info["status_counts"],
         "final_error": rollout.metrics(sc)["final_error"],
@@ -165,12 +181,12 @@ def _closed_loop(sc, horizon: float | None, seed: int, params: dict[str, Any]) -
 
 def _table(result: dict[str, Any]) -> str:
     lines = [f"sampling-mpc {result['params'] or '(defaults)'}"]
-    head = f"{'scenario':17s} {'plan/raw':>8s} {'plan ms':>8s} {'raw ms':>7s}"
+    head = f"{'scenario':17s} {'plan/raw':>8s} {'cpu':>5s} {'plan ms':>8s} {'raw ms':>7s}"
     lines.append(head + f"  {'status':9s} {'sim s':>6s} {'wall s':>7s} {'ms/period':>9s}")
     for name, row in result["scenarios"].items():
         r = row["rate"]
         line = (
-            f"{name:17s} {r['ratio']:8.2f} {r['plan_ms_per_period']:8.2f} "
+            f"{name:17s} {r['ratio']:8.2f} {r['cpu_ratio']:5.2f} {r['plan_ms_per_period']:8.2f} "
             f"{r['raw_ms_per_period']:7.2f}"
         )
         c = row.get("closed_loop")
@@ -180,6 +196,8 @@ def _table(result: dict[str, Any]) -> str:
             )
         lines.append(line)
     lines.append(f"lowest plan/raw ratio: {result['min_ratio']:.2f} (target >= 0.7)")
+    load = result["load_before"], result["load_after"]
+    lines.append(f"load average {load[0]:.2f} before, {load[1]:.2f} after")
     return "\n".join(lines)
 
 

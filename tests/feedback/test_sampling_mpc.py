@@ -148,6 +148,19 @@ def test_the_candidates_start_at_the_estimate_with_the_predicted_rest_of_the_sta
     assert np.array_equal(plan.initial_state(x), rest)  # no world: at rest
 
 
+def test_hidden_rest_starts_every_period_at_rest():
+    sc = scenarios.load("open-field")
+    plan = SamplingMPC(sc, samples=2, horizon=2, knots=1, hidden="rest", reference="goal")
+    plan.reset(1)
+    plan.warm_start(np.array([[1.0, 0.3]]))
+    x = np.asarray(sc.start, dtype=float)
+    for k in range(3):
+        plan.action(x[None], 0.05 * k)
+    rest = _fresh_state(plan.model, plan.adapter, x)
+    rest[state_slice(plan.model, mujoco.mjtState.mjSTATE_TIME)] = 0.15
+    np.testing.assert_array_equal(plan.initial_state(x, 0, 0.15), rest)
+
+
 def test_rollouts_do_not_depend_on_threads():
     sc = scenarios.load("open-field")
     one = SamplingMPC(sc, samples=6, horizon=4, noise=0.5, reference="goal")
