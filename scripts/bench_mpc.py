@@ -19,6 +19,11 @@ wall times measured beside other work are not the solver's.
     PYTHONPATH=. python scripts/bench_mpc.py --scenarios open-field bug-trap --periods 400
     PYTHONPATH=. python scripts/bench_mpc.py --json
 
+``identify``: the cost of one identification (``wf_mujoco.sim.identify.identify``, its
+defaults) in five worlds that f is wrong about, and what it fits.
+
+    PYTHONPATH=. python scripts/bench_mpc.py --sections identify
+
 ``nmpc-options`` (``--sections nmpc-options``): the same loops on open-field and
 bug-trap for ``--periods`` (default 300) periods under solver variants (cold every
 period, tol 1e-6, monotone μ, μ_0 = 1e-3, a limited-memory Hessian, β = 20): CPU
@@ -217,12 +222,70 @@ def _print_nmpc_options(section: dict[str, Any]) -> None:
         )
 
 
+IDENTIFY_CASES = (
+    ("open-field", "wheel_radius_scale=0.8"),
+    ("bug-trap", "mass_scale=1.3"),
+    ("dubins-corridor", "wheel_radius_scale=0.8"),
+    ("diff-drive-maze", "wheel_radius_scale=1.2"),
+    ("canyon-landing", "mass_scale=1.3"),
+)
+"""(scenario, mismatch) of the identification section: a world f is wrong about."""
+
+
+def bench_identify(
+    cases: Sequence[tuple[str, str]] = IDENTIFY_CASES, *, repeats: int = 3, seed: int = 0
+) -> dict[str, Any]:
+    """The cost of one identification (:func:`wf_mujoco.sim.identify.identify` with its
+    defaults: 3 exploratory rollouts of 8 s, then the fit) per (scenario, mismatch): the
+    median over ``repeats`` of the wall time collecting and fitting, and the fitted
+    values, against the cost of one control period of the MuJoCo world (the data's
+    simulated seconds per wall second)."""
+    from wf_mujoco.sim.identify import identify
+    from wf_mujoco.sim.mismatch import MismatchSpec
+
+    rows = []
+    for name, mismatch in cases:
+        sc = scenarios.load(name)
+        spec = MismatchSpec.parse([mismatch])
+        collect, fit = [], []
+        for r in range(repeats):
+            model = identify(sc, spec, rng=np.random.default_rng([seed, r]))
+            collect.append(model.collect_seconds)
+            fit.append(model.fit_seconds)
+        rows.append(
+            {
+                "scenario": name,
+                "mismatch": mismatch,
+                "collect_s": float(np.median(collect)),
+                "fit_s": float(np.median(fit)),
+                "windows": int(model.samples),
+                "residual_rms": float(model.residual_rms),
+                "estimates": {k: float(v) for k, v in model.estimates.items()},
+                "std": {k: float(v) for k, v in model.std.items()},
+            }
+        )
+    return {"repeats": repeats, "rows": rows}
+
+
+def _print_identify(section: dict[str, Any]) -> None:
+    print(f"\nidentification (median of {section['repeats']}; 3 rollouts × 8 s, then the fit)")
+    print(f"{'scenario':<16} {'world':<24} {'collect s':>9} {'fit s':>7} {'windows':>7}  fitted")
+    for r in section["rows"]:
+        fitted = ", ".join(f"{k} {v:.3f} ± {r['std'][k]:.3f}" for k, v in r["estimates"].items())
+        print(
+            f"{r['scenario']:<16} {r['mismatch']:<24} {r['collect_s']:>9.3f} "
+            f"{r['fit_s']:>7.3f} {r['windows']:>7}  {fitted}"
+        )
+
+
 SECTIONS = {
     "nmpc": (bench_nmpc, _print_nmpc),
     "nmpc-options": (bench_nmpc_options, _print_nmpc_options),
+    "identify": (bench_identify, _print_identify),
 }
-"""Section name → (measure, print); the later sections join here."""
-DEFAULT_SECTIONS = ("nmpc",)
+"""Section name → (measure, print)."""
+
+DEFAULT_SECTIONS = ("nmpc", "identify")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -258,6 +321,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             periods=300 if args.periods is None else args.periods,
             seed=args.seed,
         )
+    if "identify" in args.sections:
+        out["identify"] = bench_identify(seed=args.seed)
     out["load_after"] = list(os.getloadavg())
     if args.json:
         print(json.dumps(out, indent=2))
