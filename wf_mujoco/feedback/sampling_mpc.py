@@ -252,10 +252,15 @@ class SamplingMPC(RecedingHorizonPlan):
         return out
 
     def rollout_info(self, i: int) -> dict[str, Any]:
+        """The base's counts and statuses, plus ``samples`` (K), ``physics_steps`` (of
+        all candidates), ``costs`` (the chosen candidate's J each period, None where not
+        finite) and ``mean_cost`` (over the finite ones; None if none)."""
         info = super().rollout_info(i)
         info["samples"] = self.samples
         info["physics_steps"] = info["solves"] * self.samples * self.steps
         info["costs"] = list(self._costs[i])
+        finite = [c for c in self._costs[i] if c is not None]
+        info["mean_cost"] = float(np.mean(finite)) if finite else None
         return info
 
     def _solve(
