@@ -19,6 +19,10 @@ wall times measured beside other work are not the solver's.
     PYTHONPATH=. python scripts/bench_mpc.py --scenarios open-field bug-trap --periods 400
     PYTHONPATH=. python scripts/bench_mpc.py --json
 
+``sampling``: ``sampling-mpc``'s rollouts against raw ``mujoco.rollout`` on the same
+calls (target ≥ 0.7) and its closed-loop cost per period and rollout, from
+``scripts/bench_sampling_mpc.py`` (which runs alone too, with the plan's parameters).
+
 ``identify``: the cost of one identification (``wf_mujoco.sim.identify.identify``, its
 defaults) in five worlds that f is wrong about, and what it fits.
 
@@ -278,14 +282,38 @@ def _print_identify(section: dict[str, Any]) -> None:
         )
 
 
+def bench_sampling(**kwargs: Any) -> dict[str, Any]:
+    """``sampling``: :func:`bench_sampling_mpc.bench_sampling` (the plan's rollouts against
+    raw ``mujoco.rollout`` on the same calls, and its closed-loop cost), the defaults."""
+    return _sampling_script().bench_sampling(**kwargs)
+
+
+def _print_sampling(section: dict[str, Any]) -> None:
+    print("\nsampling-mpc (rollout rate against raw mujoco.rollout; closed-loop cost)")
+    print(_sampling_script()._table(section))
+
+
+def _sampling_script():
+    # the sibling script, so that it still runs alone (python scripts/bench_sampling_mpc.py)
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().with_name("bench_sampling_mpc.py")
+    spec = importlib.util.spec_from_file_location("bench_sampling_mpc", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 SECTIONS = {
     "nmpc": (bench_nmpc, _print_nmpc),
+    "sampling": (bench_sampling, _print_sampling),
     "nmpc-options": (bench_nmpc_options, _print_nmpc_options),
     "identify": (bench_identify, _print_identify),
 }
 """Section name → (measure, print)."""
 
-DEFAULT_SECTIONS = ("nmpc", "identify")
+DEFAULT_SECTIONS = ("nmpc", "sampling", "identify")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -321,6 +349,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             periods=300 if args.periods is None else args.periods,
             seed=args.seed,
         )
+    if "sampling" in args.sections:
+        out["sampling"] = bench_sampling(seed=args.seed)
     if "identify" in args.sections:
         out["identify"] = bench_identify(seed=args.seed)
     out["load_after"] = list(os.getloadavg())
