@@ -314,7 +314,7 @@ def _mpc(scenario, **params: Any) -> Plan:
     return NonlinearMPC(scenario, **params)
 
 
-@PLANS.register("sampling-mpc", params_from=((SamplingMPC, 2),))
+@PLANS.register("sampling-mpc", requires=("planar",), params_from=((SamplingMPC, 2),))
 def _sampling_mpc(scenario, **params: Any) -> Plan:
     """III-C: predictive sampling on the planner's nominal MuJoCo model, each period."""
     return SamplingMPC(scenario, **params)
