@@ -314,7 +314,7 @@ class NonlinearMPC(RecedingHorizonPlan):
         self._nlp = {"x": w, "p": par, "f": cost, "g": g}
         self._clearance = ca.Function("clearance", [xs], [c])
         self._r = r
-        self._sizes = ((n, big_n + 1), (m, big_n), (r, big_n))  # blocks of w  # blocks of w
+        self._sizes = ((n, big_n + 1), (m, big_n), (r, big_n))  # blocks of w
         self._gsizes = ((n, big_n + 1), (r, big_n))  # blocks of g
         self._lbx = np.concatenate(
             [
