@@ -185,8 +185,8 @@ def _parser() -> argparse.ArgumentParser:
     ident.add_argument(
         "--params",
         metavar="A,B",
-        help="the parameters to fit, comma-separated (default: all the system's, e.g. "
-        "speed_gain,steering_gain,wheelbase for a car)",
+        help="the parameters to fit, comma-separated (default: the system's defaults, e.g. "
+        "speed_gain,steering_gain for a car; add wheelbase to fit it too)",
     )
     ident.add_argument(
         "--window",
