@@ -3,11 +3,13 @@ MuJoCo closed loops and batched == one world."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
 
-from wf_mujoco import scenarios
+from wf_mujoco import scenarios, systems
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback.receding import HorizonCost
 from wf_mujoco.sensing.base import PerfectState
@@ -218,3 +220,16 @@ def test_mujoco_reaches_the_goal(name):
     rollout = execute(TrueWorld(sc, seed=0), NonlinearMPC(sc), PerfectState())
     assert rollout.success, rollout.reason
     assert rollout.info["plan_info"]["fallbacks"] == 0
+
+
+def test_a_car_at_rest_before_a_corner_it_cannot_turn_moves_on():
+    """Regression: on open-field's last corner (sharper than this car turns), the warm
+    start held the car at rest 3 m short of the goal until the horizon ran out; moving
+    the reference on while it stands still brings it in."""
+    car = systems.make("simple-car", phi_max=0.6 * 1.051, speed_min=-0.969, speed_max=0.969)
+    sc = dataclasses.replace(
+        scenarios.load("open-field"), system=car, start=np.array([23.5, 21.0, 0.68])
+    )
+    rollout = execute(ModelWorld(sc), NonlinearMPC(sc), PerfectState(), horizon=20.0)
+    assert rollout.status == "goal", rollout.states[-1]
+    assert rollout.info["plan_info"]["stalls"] >= 1

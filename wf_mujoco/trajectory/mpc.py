@@ -43,7 +43,12 @@ whole turns to x̂'s branch, X_0 := x̂ and the difference tapered to zero over 
 horizon, slacks raised where the moved states need them. The first solve of a world
 starts cold from a rollout of f from x̂ under the reference's implied actions (least
 squares of f(r_k, u) against the reference's finite differences), not from rest: a car
-at rest cannot steer (∂f/∂φ = 0) and a lander at rest falls.
+at rest cannot steer (∂f/∂φ = 0) and a lander at rest falls. A kinematic robot at rest short of
+the goal can be at the program's optimum (measured on open-field: a car stopped 3 m
+before its goal for the last 20 s of its rollout, because the path's last corner is
+sharper than it turns): then the horizon's reference is moved on by one point each
+period, as a time-indexed reference would be, until moving costs less than waiting
+(``stalls`` in the rollout info counts those periods).
 
 A failed solve (ipopt's status not a success, a non-finite point, or a constraint
 violated beyond ipopt's ``constr_viol_tol``, 1e-4) is not applied: the plan falls back
@@ -342,6 +347,7 @@ class NonlinearMPC(RecedingHorizonPlan):
         self._iterations: list[list[int]] = [[] for _ in range(batch)]
         self._max_slack = np.zeros(batch)
         self._softened = np.zeros(batch, dtype=int)
+        self._stalls = np.zeros(batch, dtype=int)
 
     def rollout_info(self, i: int) -> dict[str, Any]:
         info = super().rollout_info(i)
@@ -352,6 +358,7 @@ class NonlinearMPC(RecedingHorizonPlan):
             # to the micrometre: interior-point residues (1e-8) are not a softened row
             "max_slack": round(float(self._max_slack[i]), 6),
             "softened": int(self._softened[i]),
+            "stalls": int(self._stalls[i]),
         }
         if self.relaxed:
             info["relaxed"] = True
@@ -401,6 +408,12 @@ class NonlinearMPC(RecedingHorizonPlan):
         ok = bool(stats.get("success", False)) and finite and viol <= self.accept
         if not ok:
             return self._fallback(b, guess, t), status, False
+        if self._stalled(w, x):
+            # At rest short of the goal, the horizon's reference ahead can cost more to
+            # reach (round a corner sharper than the robot turns) than to wait for: move
+            # the reference on by one point a period, as a time-indexed one would.
+            self._progress[b] = min(len(self.reference) - 1, self._progress[b] + 1)
+            self._stalls[b] += 1
         xs, us, ss = self._blocks(w, self._sizes)
         lam_x = self._blocks(np.asarray(sol["lam_x"]).ravel(), self._sizes)
         lam_g = self._blocks(np.asarray(sol["lam_g"]).ravel(), self._gsizes)
@@ -409,6 +422,17 @@ class NonlinearMPC(RecedingHorizonPlan):
         self._max_slack[b] = max(self._max_slack[b], top)
         self._softened[b] += top > self.accept
         return self._clip(us[:, 0]), status, True
+
+    def _stalled(self, w: np.ndarray, x: np.ndarray) -> bool:
+        """Whether a kinematic system's solution starts at rest (every action component
+        within 1 % of its scale of the rest action) outside the goal region."""
+        m, n = self.system.action_dim, self.system.state_dim
+        u0 = w[n * (self.horizon + 1) : n * (self.horizon + 1) + m]
+        rest = np.clip(np.zeros(m), self.system.action_lower, self.system.action_upper)
+        if "kinematic" not in self.system.tags:  # a point mass at zero force still moves
+            return False
+        still = bool((np.abs(u0 - rest) <= 0.01 * self.cost.u_scale).all())
+        return still and not bool(self.scenario.in_goal(x[None])[0])
 
     def _timed(self, b: int, t0: float, c0: float) -> None:
         self.solve_times[b].append(time.perf_counter() - t0)
