@@ -238,3 +238,17 @@ def test_scenarios_show_refuses_an_unknown_figure_suffix(tmp_path, capsys):
     assert cli.main(["scenarios", "show", "open-field", "--out", str(tmp_path / "x.xyz")]) == 2
     assert "got '.xyz'" in _one_error_line(capsys)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_rollout_of_an_mpc_on_an_identified_model_reports_what_the_plan_recorded(capsys):
+    args = ["rollout", "canyon-landing", "--plan", "mpc", "--plan-param", "model=identified"]
+    args += ["--plan-param", "horizon=10", "--mismatch", "mass_scale=1.3", "--horizon", "1"]
+    assert cli.main([*args, "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)["plan_info"]
+    assert info["solves"] == 20 and info["model"] == "identified" and info["relaxed"]
+    mass = info["identified"]["mass"]
+    assert mass["low"] <= mass["estimate"] <= mass["high"] and mass["estimate"] > 1.1
+    assert "statuses" not in info  # the per-period list is in the saved rollout
+    assert cli.main(args) == 0
+    out = capsys.readouterr().out
+    assert "plan: 20 solves, 0 fallbacks" in out and "identified mass" in out

@@ -354,6 +354,9 @@ def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
     )
     r = run.rollout
     metrics = r.metrics(sc) | {"mismatch": r.info["mismatch_values"], "seed": args.seed}
+    plan_info = r.info.get("plan_info")
+    if plan_info:  # an MPC's solver counts, an identified model (per-period lists: --save)
+        metrics["plan_info"] = {k: v for k, v in plan_info.items() if not isinstance(v, list)}
     if video:
         metrics["video"] = str(
             render_run(
@@ -379,6 +382,17 @@ def _rollout(args: argparse.Namespace, *, video: str | None = None) -> None:
     )
     if r.info["mismatch_values"]:
         print(f"  mismatch: {r.info['mismatch_values']}")
+    info = metrics.get("plan_info", {})
+    if "solves" in info:
+        print(
+            f"  plan: {info['solves']} solves, {info['fallbacks']} fallbacks "
+            f"({', '.join(f'{k} {v}' for k, v in info['status_counts'].items())})"
+        )
+    for name, fit in info.get("identified", {}).items():
+        print(
+            f"  identified {name}: {fit['estimate']:.4g} (nominal {fit['nominal']:.4g}, "
+            f"95 % {fit['low']:.4g} to {fit['high']:.4g})"
+        )
     for key, what in (("video", "the video"), ("saved", "the rollout record")):
         if key in metrics:
             print(f"wrote {metrics[key]} ({what})")
