@@ -58,7 +58,7 @@ from wf_mujoco.errors import ConfigError
 from wf_mujoco.sim.gap import sample_free_states
 from wf_mujoco.sim.mismatch import MismatchSample, MismatchSpec, geometry_overrides
 from wf_mujoco.sim.sensors import SensorSuite
-from wf_mujoco.sim.world import TrueWorld, build_world_model
+from wf_mujoco.sim.world import TrueWorld, _sample, build_world_model
 from wf_mujoco.systems.base import System, check_dt, int_param, real_param
 
 __all__ = [
@@ -715,18 +715,6 @@ def _covariance(jac: np.ndarray, s2: float) -> tuple[np.ndarray, np.ndarray, flo
 
 
 # ----------------------------------------------------------------------------- collect
-
-
-def _sample(mismatch, rng: np.random.Generator) -> MismatchSample:
-    if mismatch is None:
-        return MismatchSample({})
-    if isinstance(mismatch, MismatchSample):
-        return mismatch
-    if isinstance(mismatch, MismatchSpec):
-        return mismatch.sample(rng)
-    raise ConfigError(
-        f"mismatch must be a MismatchSpec, a MismatchSample or None, got {mismatch!r}"
-    )
 
 
 def _velocity_indices(system: System) -> list[int]:
