@@ -8,12 +8,8 @@ import pytest
 from wf_mujoco import scenarios
 from wf_mujoco.assembly import check_plan, make_plan
 from wf_mujoco.assembly.cells import run_cell
-from wf_mujoco.assembly.identified import (
-    CommandPlan,
-    PerWorldPlan,
-    identified_plan,
-    split_model_params,
-)
+from wf_mujoco.assembly.identified import CommandPlan, PerWorldPlan, identified_plan
+from wf_mujoco.assembly.model_params import split_model_params
 from wf_mujoco.assembly.run import run_rollout
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback.base import Plan

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from wf_mujoco.assembly.filters import make_filter
-from wf_mujoco.assembly.identified import PerWorldPlan, identified_plan, split_model_params
+from wf_mujoco.assembly.identified import PerWorldPlan, identified_plan
+from wf_mujoco.assembly.model_params import split_model_params
 from wf_mujoco.assembly.plans import check_plan, make_plan
 from wf_mujoco.assembly.run import planned_path
 from wf_mujoco.feedback.base import Plan

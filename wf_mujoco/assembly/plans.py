@@ -68,6 +68,7 @@ from typing import Any
 
 import numpy as np
 
+from wf_mujoco.assembly.model_params import check_identifiable, split_model_params
 from wf_mujoco.errors import ConfigError
 from wf_mujoco.feedback.base import Plan
 from wf_mujoco.feedback.navigation import NavigationFunctionPlan
@@ -362,8 +363,6 @@ def check_plan(name: str, system, params: dict[str, Any] | None = None) -> Entry
     """ConfigError (one line) unless plan ``name`` exists, takes ``params`` and can drive
     ``system``; nothing is built. ``model`` and ``identification`` (any plan's, see
     :mod:`wf_mujoco.assembly.identified`) are checked here too."""
-    from wf_mujoco.assembly.identified import check_identifiable, split_model_params
-
     model, options, own = split_model_params(params)
     entry = PLANS.check_for(
         name,
@@ -385,8 +384,6 @@ def make_plan(name: str, scenario, **params: Any) -> Plan:
     than a Plan is refused.
     """
     entry = check_plan(name, scenario.system, params)
-    from wf_mujoco.assembly.identified import split_model_params
-
     model, _, params = split_model_params(params)
     if model == "identified":
         raise ConfigError(

@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 
 from wf_mujoco.assembly.filters import check_filter, make_filter
-from wf_mujoco.assembly.identified import identified_plan, split_model_params
+from wf_mujoco.assembly.identified import identified_plan
+from wf_mujoco.assembly.model_params import split_model_params
 from wf_mujoco.assembly.plans import check_plan, make_plan
 from wf_mujoco.feedback.base import Plan
 from wf_mujoco.sim.executor import Rollout, execute
