@@ -205,3 +205,41 @@ def test_cli_rollout_time_limit_records_the_status(capsys):
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert (out["status"], out["steps"]) == ("time-limit", 0)
     assert out["reason"] == "stopped at the wall-time limit of 0 s"
+
+
+class Recording(Constant):
+    """Records which worlds the executor says are running, and reports per world."""
+
+    def reset(self, batch=1):
+        self.seen = []
+
+    def set_active(self, active):
+        self.seen.append(np.asarray(active).copy())
+
+    def rollout_info(self, i):
+        return {"periods_told": len(self.seen), "counts": np.array([1, 2]), "why": None}
+
+
+def test_a_plan_learns_which_worlds_run_and_its_record_is_kept():
+    sc = scenarios.load("open-field")
+    plan = Recording([1.0, 0.0])
+    r = execute(ModelWorld(sc), plan, PerfectState(), horizon=1.0)
+    assert len(plan.seen) == r.steps == 20 and all(a.tolist() == [True] for a in plan.seen)
+    # JSON-able: numpy arrays as lists, so the record saves and loads
+    assert r.info["plan_info"] == {"periods_told": 20, "counts": [1, 2], "why": None}
+    assert (
+        "plan_info"
+        not in execute(ModelWorld(sc), Constant([1.0, 0.0]), PerfectState(), horizon=0.1).info
+    )
+
+
+def test_a_plan_whose_record_raises_keeps_its_rollout():
+    class Broken(Constant):
+        def rollout_info(self, i):
+            raise ValueError("no record")
+
+    r = execute(
+        ModelWorld(scenarios.load("open-field")), Broken([1.0, 0.0]), PerfectState(), horizon=0.5
+    )
+    assert r.status == "timeout" and r.steps == 10
+    assert "ValueError: no record" in r.info["plan_info"]["error"]
