@@ -252,3 +252,8 @@ def test_rollout_of_an_mpc_on_an_identified_model_reports_what_the_plan_recorded
     assert cli.main(args) == 0
     out = capsys.readouterr().out
     assert "plan: 20 solves, 0 fallbacks" in out and "identified mass" in out
+
+
+def test_plans_list_says_every_plan_takes_a_model(capsys):
+    assert cli.main(["plans", "list"]) == 0
+    assert "every plan also takes model=nominal|identified" in capsys.readouterr().out

@@ -909,6 +909,11 @@ def _registry_list(args: argparse.Namespace) -> None:
             params = ", ".join(f"{k}={v}" for k, v in row["parameters"].items())
             more = " (and more, passed on)" if row["more_parameters"] else ""
             print(f"    parameters: {params or '-'}{more}")
+    if args.command == "plans":
+        print(
+            "every plan also takes model=nominal|identified (built on f identified in each "
+            "world; options in an identification table)"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
