@@ -246,21 +246,27 @@ def _count(db) -> int:
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_a_killed_run_resumes_with_every_rollout_exactly_once(tmp_path, sig):
     path = tmp_path / "tiny.toml"
-    # Rollouts long enough, and the kill early enough, that a loaded machine's delays
-    # (the poll below, the child's scheduling) cannot let the run finish first.
-    path.write_text(SUITE.format(horizon=12.0).replace("batch = 2", "batch = 1"))
+    path.write_text(SUITE.format(horizon=6.0).replace("batch = 2", "batch = 1"))
     db = tmp_path / "k.db"
     cmd = [sys.executable, "-m", "wf_mujoco.cli", "suite", "run", str(path), "--db", str(db)]
     cmd += ["--workers", "1", "--no-progress"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # SIGINT as a terminal sends it: a test run started in the background (`cmd &` in a
+    # script) ignores SIGINT, a child would inherit that, and Python then installs no
+    # KeyboardInterrupt handler at all.
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.time() + 120
-    while _count(db) < 1 and time.time() < deadline and proc.poll() is None:
+    while _count(db) < 3 and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
     assert proc.poll() is None, "the run finished before it could be killed"
     os.kill(proc.pid, sig)
     out, _ = proc.communicate(timeout=60)
     kept = _count(db)
-    assert 1 <= kept < 12, kept
+    assert 3 <= kept < 12, kept
     if sig == signal.SIGINT:
         assert proc.returncode == 130 and b"resume" in out
     subprocess.run(cmd, check=True, capture_output=True, timeout=300)
@@ -291,9 +297,7 @@ def _children(pid: int) -> list[int]:
 def test_a_dead_worker_loses_only_its_rollouts_in_flight(tmp_path):
     """A worker process killed mid-run: one clear error, finished rows kept, a rerun completes."""
     path = tmp_path / "tiny.toml"
-    # Rollouts long enough, and the kill early enough, that a loaded machine's delays
-    # (the poll below, the child's scheduling) cannot let the run finish first.
-    path.write_text(SUITE.format(horizon=12.0).replace("batch = 2", "batch = 1"))
+    path.write_text(SUITE.format(horizon=6.0).replace("batch = 2", "batch = 1"))
     db = tmp_path / "d.db"
     cmd = [sys.executable, "-m", "wf_mujoco.cli", "suite", "run", str(path), "--db", str(db)]
     cmd += ["--workers", "2", "--no-progress"]
